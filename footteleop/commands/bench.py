@@ -1,0 +1,78 @@
+"""``footteleop bench latency|accuracy|readme``: the numbers the project stands on.
+
+``latency`` and ``accuracy`` print a table (machine, versions, date, rows, goals) and write JSON;
+``--quick`` runs far fewer samples (CI smoke test). ``readme`` renders the README's results table
+as markdown into docs/results.md, from given JSON files or from fresh runs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ..errors import FootTeleopError
+
+HELP = "latency and accuracy benchmarks (tables + JSON); 'readme' regenerates docs/results.md"
+
+
+class BenchError(FootTeleopError):
+    """A bench option or input file is wrong."""
+
+
+def configure(parser) -> None:
+    parser.add_argument("what", choices=["latency", "accuracy", "readme"],
+                        help="which benchmark (readme: markdown results table)")
+    parser.add_argument("--json", metavar="PATH", default=None,
+                        help="where to write the JSON (default: bench-<what>.json in the current folder)")
+    parser.add_argument("--quick", action="store_true",
+                        help="far fewer samples / subjects: a smoke run (numbers are indicative only)")
+    parser.add_argument("--latency-json", metavar="PATH", default=None,
+                        help="readme: use this latency JSON instead of running the benchmark")
+    parser.add_argument("--accuracy-json", metavar="PATH", default=None,
+                        help="readme: use this accuracy JSON instead of running the benchmark")
+    parser.add_argument("--out", metavar="PATH", default=None,
+                        help="readme: markdown output (default: docs/results.md of the repo)")
+
+
+def _progress(name: str) -> None:
+    print(f"  ... {name}", file=sys.stderr, flush=True)
+
+
+def _write_json(path: Path, result: dict) -> None:
+    try:
+        path.write_text(json.dumps(result, indent=2, default=float) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise BenchError(f"{path}: cannot write the JSON ({exc.strerror}); give a writable --json PATH") from None
+
+
+def _read_json(path: str) -> dict:
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise BenchError(f"{path}: JSON not found; run 'footteleop bench latency|accuracy --json {path}' first") from None
+    except (OSError, json.JSONDecodeError) as exc:
+        raise BenchError(f"{path}: not a readable bench JSON ({exc}); regenerate it with footteleop bench") from None
+
+
+def run(args) -> int:
+    from ..bench import report
+
+    if args.what == "readme":
+        lat = _read_json(args.latency_json) if args.latency_json else report.latency(args.quick, _progress)
+        acc = _read_json(args.accuracy_json) if args.accuracy_json else report.accuracy(args.quick, _progress)
+        out = Path(args.out) if args.out else report.default_results_path()
+        text = report.results_markdown(lat, acc)
+        try:
+            out.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise BenchError(f"{out}: cannot write the markdown ({exc.strerror}); give a writable --out PATH") from None
+        print(text)
+        print(f"wrote {out}", file=sys.stderr)
+        return 0
+    result = report.latency(args.quick, _progress) if args.what == "latency" else report.accuracy(args.quick, _progress)
+    print("\n".join(report.lines(result)))
+    path = Path(args.json) if args.json else Path(f"bench-{args.what}.json")
+    _write_json(path, result)
+    print(f"wrote {path}", file=sys.stderr)
+    return 1 if report.has_errors(result) else 0

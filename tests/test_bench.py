@@ -1,0 +1,108 @@
+"""Smoke tests of footteleop bench: numbers are produced and sane (never that they are fast)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from footteleop.bench import latency as L
+from footteleop.bench.goals import latency_goals
+from footteleop.bench.models import reduced_panda
+from footteleop.bench.rate import RateLimiter
+from footteleop.bench.stats import summarize
+from footteleop.cli import main
+
+
+def test_summarize_matches_numpy_and_orders():
+    rng = np.random.default_rng(1)
+    ns = rng.integers(1_000, 50_000, size=1001)
+    s = summarize(ns)
+    assert s.n == 1001
+    assert s.median == pytest.approx(np.median(ns) / 1e3)
+    assert s.p99 == pytest.approx(np.percentile(ns, 99) / 1e3)
+    assert s.median <= s.p99 <= s.max == pytest.approx(ns.max() / 1e3)
+    with pytest.raises(ValueError):
+        summarize([])
+
+
+def test_rate_limiter_keeps_exact_deadlines():
+    """Deadlines are t0 + k*period exactly, whatever the loop body costs (no drift)."""
+    rate = RateLimiter(2000.0)
+    first = rate.next_deadline
+    deadlines = [rate.sleep() for _ in range(50)]
+    np.testing.assert_allclose(np.diff(deadlines), rate.period, rtol=0, atol=1e-12)
+    assert deadlines[0] == first
+    with pytest.raises(ValueError):
+        RateLimiter(0.0)
+
+
+def test_floor_uses_a_correct_pose_and_jacobian():
+    """The floor's cheap call sequence gives the same pose and Jacobian as the full one."""
+    arm = reduced_panda()
+    q = arm.q_home + 0.1
+    d1, d2 = arm.model.createData(), arm.model.createData()
+    J1 = pin.computeFrameJacobian(arm.model, d1, q, arm.frame_id, pin.LOCAL_WORLD_ALIGNED)
+    pin.updateFramePlacement(arm.model, d1, arm.frame_id)
+    pin.computeJointJacobians(arm.model, d2, q)
+    pin.updateFramePlacements(arm.model, d2)
+    J2 = pin.getFrameJacobian(arm.model, d2, arm.frame_id, pin.LOCAL_WORLD_ALIGNED)
+    np.testing.assert_allclose(J1, J2, atol=1e-12)
+    np.testing.assert_allclose(d1.oMf[arm.frame_id].homogeneous, d2.oMf[arm.frame_id].homogeneous, atol=1e-12)
+    row = L.bench_floor(300, arm)
+    assert row["n"] == 300 and 0 < row["median"] <= row["p99"] <= row["max"]
+
+
+def test_pink_peer_tracks_its_targets():
+    rows = L.bench_ik_pair(200)
+    peer = rows["peer_pink_us"]
+    assert peer["n"] == 200 and 0 < peer["median"] <= peer["max"]
+    assert peer["tip_err_max_m"] < 1e-3  # it actually solved the task
+    assert peer["within_limits"]
+
+
+def test_goals_are_unknown_without_numbers_and_judged_with_them():
+    assert all(g["met"] is None for g in latency_goals({}))
+    rows = {"cycle_us": {"median": 30.0, "p99": 200.0}, "floor_us": {"median": 10.0}}
+    g = {x["goal"]: x["met"] for x in latency_goals(rows)}
+    assert g["cycle_p99"] is False and g["cycle_p50_floor"] is True and g["udp_p99"] is None
+
+
+def _finite_rows(rows: dict) -> None:
+    for name, row in rows.items():
+        assert "error" not in row, (name, row)
+        if "median" in row:
+            assert row["n"] > 0, name
+            assert all(math.isfinite(row[k]) and row[k] > 0 for k in ("median", "p99", "max")), name
+            assert row["median"] <= row["p99"] <= row["max"], name
+
+
+def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
+    path = tmp_path / "lat.json"
+    assert main(["bench", "latency", "--quick", "--json", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "floor_us" in out and "goals:" in out and "machine" in out
+    res = json.loads(path.read_text())
+    assert res["machine"]["cores"] >= 1 and res["machine"]["versions"]["pinocchio"]
+    _finite_rows(res["rows"])
+    assert "median" in res["rows"]["floor_us"] and "median" in res["rows"]["peer_pink_us"]
+
+
+def test_cli_accuracy_and_readme(tmp_path, capsys):
+    a, l, md = tmp_path / "a.json", tmp_path / "l.json", tmp_path / "r.md"
+    assert main(["bench", "accuracy", "--quick", "--json", str(a)]) == 0
+    json.loads(a.read_text())
+    l.write_text(json.dumps({"kind": "latency", "quick": True, "machine": json.loads(a.read_text())["machine"],
+                             "rows": {"floor_us": {"median": 5.0, "p99": 9.0, "max": 20.0, "n": 10}},
+                             "goals": latency_goals({})}))
+    assert main(["bench", "readme", "--latency-json", str(l), "--accuracy-json", str(a), "--out", str(md)]) == 0
+    text = md.read_text()
+    assert "| `floor_us` | 5.0 | 9.0 | 20.0 |" in text and "Measured on" in text
+
+
+def test_cli_readme_missing_json_is_a_one_line_error(tmp_path, capsys):
+    assert main(["bench", "readme", "--latency-json", str(tmp_path / "none.json"), "--accuracy-json", "x"]) == 2
+    assert "JSON not found" in capsys.readouterr().err
