@@ -1,0 +1,249 @@
+"""Scene loader: arms (Pinocchio models in world coordinates), table, patient, pedal pose.
+
+Each arm is example-robot-data's Franka Panda with the two fingers locked
+(``pin.buildReducedModel``, 7 DOF). The base placement from the TOML is baked into the model
+(the placement of joint 1 and of everything fixed to the universe), so forward kinematics gives
+world coordinates directly. An instrument (a straight shaft of ``shaft_length``) is rigidly mounted
+``mount_offset`` along the flange z axis; the frame ``<name>_tool_tip`` sits at its tip with the
+flange's orientation, so its z axis points along the shaft, toward the tip (into the patient).
+The shaft and a tip marker are added to the arm's visual GeometryModel.
+
+``q_home`` is solved at load time (footteleop.robot.home): shaft through the trocar, tip
+``home_insertion`` deep along ``home_direction``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..config import load_toml, require
+from ..errors import ConfigError, RobotError
+from ..paths import robot_file
+from .home import solve_home
+
+try:  # Pinocchio 3 ships coal (formerly hppfcl)
+    import coal as fcl
+except ImportError:  # pragma: no cover
+    import hppfcl as fcl
+
+SHAFT_COLOR = np.array([0.75, 0.75, 0.78, 1.0])
+TIP_COLOR = np.array([0.9, 0.2, 0.1, 1.0])
+
+
+@dataclass
+class Arm:
+    """One arm with its instrument. Arrays are SI (m, rad, rad/s); frames are world-referenced."""
+
+    name: str
+    role: str                      # "hand" or "foot"
+    model: pin.Model               # 7 DOF, base placement baked in
+    data: pin.Data
+    visual_model: pin.GeometryModel
+    collision_model: pin.GeometryModel | None
+    q_home: np.ndarray             # (7,) rad
+    tool_frame: int                # frame id of the instrument tip
+    flange_frame: int              # frame id of the flange (panda_link8)
+    trocar: np.ndarray             # (3,) m, world: the remote centre of motion
+    shaft_length: float            # m, mount point to tip
+    shaft_radius: float            # m
+    mount_offset: float            # m, flange to shaft mount along the flange z axis
+    home_insertion: float          # m, trocar to tip at home
+    home_direction: np.ndarray     # (3,) unit, shaft direction at home (into the patient)
+    base: pin.SE3                  # world placement of the arm base
+    q_min: np.ndarray = field(repr=False, default=None)   # (7,) rad
+    q_max: np.ndarray = field(repr=False, default=None)   # (7,) rad
+    v_max: np.ndarray = field(repr=False, default=None)   # (7,) rad/s
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    def tool_pose(self, q: np.ndarray) -> pin.SE3:
+        """World pose of the instrument tip at q (a copy)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return pin.SE3(self.data.oMf[self.tool_frame])
+
+    def rcm_error(self, q: np.ndarray) -> float:
+        """Distance (m) from the trocar to the shaft line at q."""
+        M = self.tool_pose(q)
+        d = M.rotation[:, 2]
+        w = self.trocar - M.translation
+        return float(np.linalg.norm(w - d * (w @ d)))
+
+
+@dataclass
+class Scene:
+    arms: list[Arm]
+    table: dict[str, np.ndarray]       # size (3,), center (3,) m
+    patient: dict[str, np.ndarray]     # size (3,), center (3,) m
+    pedal: dict[str, Any]              # urdf (Path), base (pin.SE3), base_xyz, base_rpy (rad)
+    rcm_limits: np.ndarray             # (4, 2): pan, tilt (rad), insertion (m), roll (rad)
+    ik: dict[str, float]               # [ik] section, SI
+    trajectory: dict[str, Any]         # [trajectory] section, SI
+    path: Path
+
+    def arm(self, name: str) -> Arm:
+        for a in self.arms:
+            if a.name == name:
+                return a
+        raise RobotError(f"no arm named {name!r} in {self.path}; arms are {[a.name for a in self.arms]}")
+
+
+def _vec(table: dict, key: str, where: str, n: int = 3) -> np.ndarray:
+    v = np.asarray(require(table, key, where), dtype=float)
+    if v.shape != (n,) or not np.all(np.isfinite(v)):
+        raise ConfigError(f"{where}: {key} must be {n} finite numbers, got {table[key]!r}")
+    return v
+
+
+def placement(xyz: np.ndarray, rpy_rad: np.ndarray) -> pin.SE3:
+    """SE3 from a translation (m) and roll-pitch-yaw (rad, URDF convention R = Rz Ry Rx)."""
+    return pin.SE3(pin.rpy.rpyToMatrix(*rpy_rad), np.asarray(xyz, float))
+
+
+def _bake_base(model: pin.Model, geoms: list[pin.GeometryModel], base: pin.SE3) -> None:
+    """Move everything attached to the universe by ``base`` (in place)."""
+    for j in range(1, model.njoints):
+        if model.parents[j] == 0:
+            model.jointPlacements[j] = base * model.jointPlacements[j]
+    for f in model.frames:
+        if f.parentJoint == 0 and f.name != "universe":
+            f.placement = base * f.placement
+    for g in geoms:
+        for go in g.geometryObjects:
+            if go.parentJoint == 0:
+                go.placement = base * go.placement
+
+
+def _add_instrument(model, visual, name, flange, mount_offset, length, radius):
+    """Add the tip frame to the model and shaft + tip marker to the visual model; tip frame id."""
+    fl = model.frames[flange]
+    joint = fl.parentJoint
+    tip = fl.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, mount_offset + length]))
+    fid = model.addFrame(pin.Frame(f"{name}_tool_tip", joint, flange, tip, pin.FrameType.OP_FRAME))
+    mid = fl.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, mount_offset + 0.5 * length]))
+    shaft = pin.GeometryObject(f"{name}_instrument_shaft", joint, flange, mid, fcl.Cylinder(radius, length))
+    shaft.meshColor = SHAFT_COLOR
+    marker = pin.GeometryObject(f"{name}_instrument_tip", joint, fid, tip, fcl.Sphere(1.6 * radius))
+    marker.meshColor = TIP_COLOR
+    visual.addGeometryObject(shaft)
+    visual.addGeometryObject(marker)
+    return fid
+
+
+def _load_panda():
+    import example_robot_data as erd  # imported lazily: it is the slow part
+
+    try:
+        return erd.load("panda")
+    except Exception as exc:  # noqa: BLE001 - any loader fault is one message
+        raise RobotError(f"example-robot-data could not load 'panda' ({exc}); reinstall example-robot-data") from None
+
+
+def _build_arm(cfg: dict, defaults: dict, panda, where: str) -> Arm:
+    c = {**defaults, **cfg}
+    name = str(require(c, "name", where))
+    where = f"{where} arm {name!r}"
+    role = str(require(c, "role", where))
+    if role not in ("hand", "foot"):
+        raise ConfigError(f"{where}: role must be 'hand' or 'foot', got {role!r}")
+    base = placement(_vec(c, "base_xyz", where), np.deg2rad(_vec(c, "base_rpy", where)))
+    trocar = _vec(c, "trocar", where)
+    direction = _vec(c, "home_direction", where)
+    nd = np.linalg.norm(direction)
+    if nd < 1e-9:
+        raise ConfigError(f"{where}: home_direction must be a non-zero vector")
+    direction = direction / nd
+    length = float(require(c, "shaft_length", where))
+    radius = float(require(c, "shaft_radius", where))
+    offset = float(require(c, "mount_offset", where))
+    insertion = float(require(c, "home_insertion", where))
+    if not (0.0 < insertion < length):
+        raise ConfigError(f"{where}: home_insertion must lie in (0, shaft_length), got {insertion}")
+
+    full = panda.model
+    fingers = [full.getJointId(n) for n in ("panda_finger_joint1", "panda_finger_joint2")]
+    q_lock = pin.neutral(full)
+    model, (visual, collision) = pin.buildReducedModel(
+        full, [panda.visual_model, panda.collision_model], fingers, q_lock)
+    model.name = name
+    _bake_base(model, [visual, collision], base)
+    flange_name = str(require(c, "flange_frame", where))
+    if not model.existFrame(flange_name):
+        raise ConfigError(f"{where}: flange_frame {flange_name!r} is not a frame of the Panda model")
+    flange = model.getFrameId(flange_name)
+    tool = _add_instrument(model, visual, name, flange, offset, length, radius)
+    data = model.createData()
+    q_seed = _vec(c, "q_seed", where, n=model.nq)
+    q_home = solve_home(model, tool, trocar, direction, insertion, q_seed, name=name)
+    return Arm(
+        name=name, role=role, model=model, data=data, visual_model=visual,
+        collision_model=collision, q_home=q_home, tool_frame=tool, flange_frame=flange,
+        trocar=trocar, shaft_length=length, shaft_radius=radius, mount_offset=offset,
+        home_insertion=insertion, home_direction=direction, base=base,
+        q_min=model.lowerPositionLimit.copy(), q_max=model.upperPositionLimit.copy(),
+        v_max=model.velocityLimit.copy(),
+    )
+
+
+def _section_ik(raw: dict, where: str) -> dict[str, float]:
+    ik = {k: float(v) for k, v in raw.get("ik", {}).items()}
+    for k in ("position_margin", "limit_zone"):
+        if k in ik:
+            ik[k] = float(np.deg2rad(ik[k]))
+    return ik
+
+
+def _section_trajectory(raw: dict, where: str) -> dict[str, Any]:
+    t = raw.get("trajectory", {})
+    out: dict[str, Any] = {"dt": float(t.get("dt", 1e-3))}
+    # pan, tilt, roll are given in deg (config units); insertion in m
+    conv = np.array([np.pi / 180, np.pi / 180, 1.0, np.pi / 180])
+    for k in ("v_max", "a_max", "j_max"):
+        if k in t:
+            v = np.asarray(t[k], float)
+            if v.shape != (4,) or np.any(v <= 0):
+                raise ConfigError(f"{where} [trajectory]: {k} must be 4 positive numbers, got {t[k]!r}")
+            out[k] = v * conv
+    return out
+
+
+def _rcm_limits(raw: dict, where: str) -> np.ndarray:
+    r = raw.get("rcm", {})
+    lim = np.array([r.get("pan", [-60, 60]), r.get("tilt", [-25, 25]),
+                    r.get("insertion", [0.02, 0.2]), r.get("roll", [-170, 170])], float)
+    if lim.shape != (4, 2) or np.any(lim[:, 0] >= lim[:, 1]):
+        raise ConfigError(f"{where} [rcm]: each limit must be [low, high] with low < high")
+    lim[[0, 1, 3]] = np.deg2rad(lim[[0, 1, 3]])
+    return lim
+
+
+def load_scene(path: str | Path | None = None) -> Scene:
+    """Read the scene (default ``robots/scene.toml``) and build the arms. Raises ConfigError/RobotError."""
+    path = robot_file(str(path) if path is not None else "scene.toml")
+    raw = load_toml(path)
+    where = str(path)
+    table = {k: _vec(require(raw, "table", where), k, f"{where} [table]") for k in ("size", "center")}
+    patient = {k: _vec(require(raw, "patient", where), k, f"{where} [patient]") for k in ("size", "center")}
+    defaults = raw.get("instrument", {})
+    arms_cfg = require(raw, "arm", where)
+    panda = _load_panda()
+    arms = [_build_arm(a, defaults, panda, where) for a in arms_cfg]
+    names = [a.name for a in arms]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"{where}: arm names must be unique, got {names}")
+    p = raw.get("pedal", {})
+    pedal_xyz = _vec(p, "base_xyz", f"{where} [pedal]") if p else np.array([-0.4, -0.95, 0.0])
+    pedal_rpy = np.deg2rad(_vec(p, "base_rpy", f"{where} [pedal]")) if p else np.zeros(3)
+    pedal = {
+        "urdf": robot_file(p.get("urdf", "foot_pedal.urdf")) if p else robot_file("foot_pedal.urdf"),
+        "base_xyz": pedal_xyz, "base_rpy": pedal_rpy, "base": placement(pedal_xyz, pedal_rpy),
+    }
+    return Scene(arms=arms, table=table, patient=patient, pedal=pedal,
+                 rcm_limits=_rcm_limits(raw, where), ik=_section_ik(raw, where),
+                 trajectory=_section_trajectory(raw, where), path=Path(path))
