@@ -1,0 +1,150 @@
+"""Hybrid position/rate law per RCM coordinate (bubble technique, Dominjon et al. 2005).
+
+For coordinate j (pan, tilt, insertion, roll) driven by foot DOF i = src[j], with sign s_j,
+position gain g_j, rate gain k_j, rate clamp w_max_j, limits [lo_j, hi_j]:
+
+    position part   p_j(t) = s_j g_j (u_j(t) - u0_j)                     (elastic, m or rad)
+    rate part       w_j(t) = a(t) clip(s_j k_j e_i(t), -w_max_j, w_max_j) (isometric, per s)
+                    rho_j(t) = integral of w~_j from the latch time
+    command         r_j(t) = clip(r0_j + p_j(t) + rho_j(t), lo_j, hi_j)
+
+u is the foot command in [-1, 1] (deadband.py), e the device's isometric excess (N or N m,
+signed along the DOF, 0 in elastic mode and continuous from 0 at the boundary), (r0, u0) the
+references latched at engage, a(t) = min(1, (t - t_latch) / T_ramp) the engage ramp.
+
+No switching: both parts are always summed. In elastic mode e = 0, so w = 0 and the law is pure
+position control; beyond the boundary the foot stops (u stops changing) and the rate part takes
+over from w = 0 because e starts at 0. r is therefore continuous (u continuous, rho an integral)
+and its velocity dr/dt = s g du/dt + w~ is continuous too wherever the foot's velocity is: the
+mode change adds no term that jumps. Proof and test: docs/teleop.md, tests/test_command_law.py.
+
+Limits without wind-up (conditional integration with a brake zone of width b_j = w_max_j T_brake):
+
+    w~_j = min(w_j,  w_max_j sat((hi_j - r_raw_j) / b_j))   when w_j > 0
+    w~_j = max(w_j, -w_max_j sat((r_raw_j - lo_j) / b_j))   when w_j < 0,   sat(x) = clip(x, 0, 1)
+
+with r_raw = r0 + p + rho. Outward rate fades linearly to 0 at the limit (velocity stays
+continuous, no overshoot for dt <= T_brake) and never integrates past it, so backing out of a
+limit responds at once. The position part is saturated by the final clip only (stateless).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class HybridLaw:
+    """The law above, vectorised over the 4 coordinates.
+
+    ``latch(u, t)``: take the current command as r0, ``u`` as u0, reset rho, restart the ramp.
+    ``resume(t)``: restart the ramp only (after a short fault hold: the references are kept).
+    ``step(u (4,), excess (4,) in D order, t, dt) -> (r, w)``: the command r (4,) and the
+    rate part's velocity w~ (4,), 0 where r sits on a limit. ``hold()`` keeps r, w = 0.
+    Returned arrays are internal buffers (copy to keep them).
+    """
+
+    def __init__(self, source, sign, gain, rate_gain, rate_max, lo, hi,
+                 engage_ramp: float = 0.25, limit_brake: float = 0.10, r_init=None):
+        self.source = np.asarray(source, dtype=np.intp)
+        self.sign = np.asarray(sign, dtype=float)
+        self.sg = self.sign * np.asarray(gain, dtype=float)
+        self.sk = self.sign * np.asarray(rate_gain, dtype=float)
+        self.rate_max = np.asarray(rate_max, dtype=float)
+        self.lo = np.asarray(lo, dtype=float)
+        self.hi = np.asarray(hi, dtype=float)
+        self.engage_ramp = float(engage_ramp)
+        self._inv_brake = (1.0 / (self.rate_max * limit_brake) if limit_brake > 0
+                           else np.full(len(self.lo), np.inf))
+        n = len(self.lo)
+        self.r0 = np.zeros(n)
+        self.u0 = np.zeros(n)
+        self.rho = np.zeros(n)
+        self.r = np.zeros(n)
+        self.w = np.zeros(n)
+        self._raw = np.zeros(n)
+        self._a = np.zeros(n)
+        self._b = np.zeros(n)
+        self.t_latch = 0.0
+        self.reset(np.zeros(n) if r_init is None else r_init)
+
+    @classmethod
+    def from_config(cls, cfg, r_init=None) -> "HybridLaw":
+        a = cfg.arrays()
+        return cls(a["source"], a["sign"], a["gain"], a["rate_gain"], a["rate_max"], a["lo"],
+                   a["hi"], cfg.engage_ramp, cfg.limit_brake, r_init)
+
+    def reset(self, r, t: float = 0.0) -> None:
+        """Start over at command ``r`` (clipped to the limits), u0 = 0."""
+        np.minimum(np.maximum(np.asarray(r, dtype=float), self.lo), self.hi, out=self.r)
+        self.r0[:] = self.r
+        self.u0[:] = 0.0
+        self.rho[:] = 0.0
+        self.w[:] = 0.0
+        self.t_latch = t
+
+    def latch(self, u, t: float) -> None:
+        self.r0[:] = self.r
+        self.u0[:] = u
+        self.rho[:] = 0.0
+        self.t_latch = t
+
+    def resume(self, t: float) -> None:
+        self.t_latch = t
+
+    def hold(self):
+        self.w[:] = 0.0
+        return self.r, self.w
+
+    def step(self, u, excess, t: float, dt: float):
+        raw, a, b, w = self._raw, self._a, self._b, self.w
+        # r_raw before this step's integration: r0 + s g (u - u0) + rho
+        np.subtract(u, self.u0, out=raw)
+        raw *= self.sg
+        raw += self.r0
+        raw += self.rho
+        # rate part: clip(s k e, +-w_max) * ramp
+        np.take(excess, self.source, out=w)
+        w *= self.sk
+        np.minimum(w, self.rate_max, out=w)
+        np.maximum(w, -self.rate_max, out=w)
+        if self.engage_ramp > 0:
+            ramp = (t - self.t_latch) / self.engage_ramp
+            if ramp < 1.0:
+                w *= max(ramp, 0.0)
+        # brake zone and conditional integration at the limits
+        np.subtract(self.hi, raw, out=a)
+        a *= self._inv_brake
+        np.minimum(a, 1.0, out=a)
+        np.maximum(a, 0.0, out=a)
+        a *= self.rate_max                       # largest allowed outward (+) rate
+        np.subtract(raw, self.lo, out=b)
+        b *= self._inv_brake
+        np.minimum(b, 1.0, out=b)
+        np.maximum(b, 0.0, out=b)
+        b *= self.rate_max                       # largest allowed outward (-) rate, magnitude
+        np.minimum(w, a, out=w)
+        np.negative(b, out=b)
+        np.maximum(w, b, out=w)
+        # integrate and saturate
+        np.multiply(w, dt, out=a)
+        self.rho += a
+        raw += a
+        np.minimum(raw, self.hi, out=self.r)
+        np.maximum(self.r, self.lo, out=self.r)
+        # a coordinate held on a limit by the clip has no rate velocity
+        np.not_equal(self.r, raw, out=a)          # 1.0 where clipped
+        np.subtract(1.0, a, out=a)
+        w *= a
+        return self.r, self.w
+
+    def batch(self, u, excess, t, dt) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 4) commands and rate velocities; the same as :meth:`step` row by row."""
+        t = np.asarray(t, dtype=float)
+        R = np.zeros((len(t), len(self.r)))
+        W = np.zeros_like(R)
+        dts = np.broadcast_to(np.asarray(dt, dtype=float), t.shape)
+        for k in range(len(t)):
+            r, w = self.step(u[k], excess[k], float(t[k]), float(dts[k]))
+            R[k] = r
+            W[k] = w
+        return R, W
