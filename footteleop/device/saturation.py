@@ -12,8 +12,8 @@ cells read on top of their elastic reading k (s0 + travel). Stationarity
 W (q - s) = sum_i lambda_i dL_i/dX (= J_B lambda) says the foot's excess wrench is carried by the
 bottomed springs; it is 0 at the boundary and grows continuously with the overshoot.
 
-Solver: SQP (constraints linearised at the iterate, ~4-8 iterations), each QP an exact projection
-on a polyhedron by enumerating the <= 3 active constraints (vectorised over the batch).
+Solver: SQP (constraints linearised at the iterate, Lagrangian Hessian, ~3-6 iterations), each QP
+an exact projection on a polyhedron by enumerating the <= 3 active constraints (vectorised).
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from itertools import combinations
 import numpy as np
 
 from .kinematics import inverse_kinematics, length_jacobian
+from .statics import length_hessians
 
 _SETS = [list(S) for r in (1, 2, 3) for S in combinations(range(6), r)]
 
@@ -55,28 +56,28 @@ def _project_polyhedron(A: np.ndarray, c: np.ndarray, t: np.ndarray, tol: float)
     return z, mu
 
 
-def project_to_reachable(base, mobile, Lmax, q, w, max_iter: int = 40, tol: float = 1e-13):
+def project_to_reachable(base, mobile, Lmax, q, w, max_iter: int = 30, tol: float = 1e-14):
     """Saturated poses and contact forces: q (n, 3) targets -> (s (n, 3), lambda (n, 6) N).
 
-    Rows already reachable are returned unchanged with lambda = 0.
+    Rows already reachable are returned unchanged with lambda = 0. SQP with the Hessian of the
+    Lagrangian B = W + sum lambda_i d2L_i/dX2 (quadratic convergence, typically 3-6 iterations);
+    each QP is solved exactly in the Cholesky coordinates z = C d (B = C^T C).
     """
     q = np.asarray(q, dtype=float).reshape(-1, 3)
     s, lam = q.copy(), np.zeros((q.shape[0], 6))
-    out = np.flatnonzero(np.max(inverse_kinematics(base, mobile, q) - Lmax, axis=1) > 0.0)
-    if out.size == 0:
-        return s, lam
-    sw = np.sqrt(np.asarray(w, dtype=float))
-    qo = q[out]
-    X = qo.copy()
+    rows = np.flatnonzero(np.max(inverse_kinematics(base, mobile, q) - Lmax, axis=1) > 0.0)
+    W = np.diag(np.asarray(w, dtype=float))
     for _ in range(max_iter):
+        if rows.size == 0:
+            break
+        X, qr = s[rows], q[rows]
         g = inverse_kinematics(base, mobile, X) - Lmax
         G = length_jacobian(base, mobile, X)  # (n, 6, 3)
-        c = np.einsum("nij,nj->ni", G, X) - g
-        Xn_z, mu = _project_polyhedron(G / sw, c, qo * sw, 1e-14)
-        Xn = Xn_z / sw
-        step = np.max(np.abs(Xn - X))
-        X = Xn
-        if step < tol:
-            break
-    s[out], lam[out] = X, mu
+        B = W + np.einsum("ni,nijk->njk", lam[rows], length_hessians(base, mobile, X))
+        Cinv = np.linalg.inv(np.swapaxes(np.linalg.cholesky(B), 1, 2))  # C = chol(B)^T, B = C^T C
+        t = -np.einsum("nji,nj->ni", Cinv, (X - qr) @ W)  # -C^-T W (X - q)
+        z, mu = _project_polyhedron(G @ Cinv, -g, t, 1e-14)
+        d = np.einsum("nij,nj->ni", Cinv, z)
+        s[rows], lam[rows] = X + d, mu
+        rows = rows[np.max(np.abs(d), axis=1) >= tol]
     return s, lam
