@@ -1,0 +1,47 @@
+"""The snapshot the viewer draws: one small, self-contained copy of the loop's state."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class ViewerState:
+    """What :meth:`SceneViewer.update` shows. SI units, world frame (z up).
+
+    Attributes:
+        q: joint positions per arm name, (7,) rad.
+        pedal: recorded foot pose (x, y, phi, theta), m, m, rad, rad (docs/architecture.md signs).
+        tip_commanded: commanded instrument tip of the foot-driven arm, (3,) m.
+        tip_actual: its actual tip (forward kinematics), (3,) m.
+        modes: (4,) bool per foot DOF (x, y, phi, theta): True = isometric (rate control),
+            False = elastic (position control).
+        clutch: True while the clutch is held (the arm is decoupled from the foot).
+        t: time stamp of the sample, s (informative).
+    """
+
+    q: dict[str, np.ndarray] = field(default_factory=dict)
+    pedal: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    tip_commanded: np.ndarray | None = None
+    tip_actual: np.ndarray | None = None
+    modes: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))
+    clutch: bool = False
+    t: float = 0.0
+
+    def copy(self) -> "ViewerState":
+        """A deep copy (arrays copied), so the producer may keep mutating its own buffers."""
+
+        def c(a, dtype=float):
+            return None if a is None else np.array(a, dtype=dtype, copy=True)
+
+        return ViewerState(
+            q={k: c(v) for k, v in self.q.items()},
+            pedal=c(self.pedal),
+            tip_commanded=c(self.tip_commanded),
+            tip_actual=c(self.tip_actual),
+            modes=c(self.modes, bool),
+            clutch=bool(self.clutch),
+            t=float(self.t),
+        )
