@@ -51,8 +51,10 @@ class LslSource(InputSource):
         if info.channel_count() != N_CHANNELS:
             raise InputError(f"{self.uri}: stream has {info.channel_count()} channels, "
                              f"expected {N_CHANNELS} (f1..f8)")
-        self._inlet = pylsl.StreamInlet(info, max_buflen=10, processing_flags=pylsl.proc_clocksync)
+        # a live loop wants the newest samples: a 1 s buffer, and no backlog from before connect
+        self._inlet = pylsl.StreamInlet(info, max_buflen=1, processing_flags=pylsl.proc_clocksync)
         self._inlet.open_stream(self.resolve_timeout)
+        self._inlet.flush()
         self._n = 0
 
     def disconnect(self) -> None:
