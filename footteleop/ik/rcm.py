@@ -1,0 +1,106 @@
+"""RCM coordinates r = (pan, tilt, insertion, roll) of a shaft through a trocar c.
+
+With R_ref the reference tool orientation (normally the home tip orientation; its z axis d0 is
+the home shaft direction, pointing into the patient) and e_z the world vertical:
+
+    R(r) = Rz(pan) . Ru(tilt) . R_ref . Rz(roll),   u = (d0 x e_z) / |d0 x e_z|
+    t(r) = c + insertion * R(r) e_z                  (the tip; R(r) e_z is the shaft direction)
+
+pan (rad) turns the shaft about the world vertical through the trocar; tilt (rad) turns it about
+the horizontal axis u perpendicular to the home shaft, + takes the shaft further from vertical;
+insertion (m) is the depth of the tip beyond the trocar along the shaft; roll (rad) turns the
+instrument about its own axis. r = 0 is the reference pose (home at ``insertion = 0``; the home
+tip itself is r = (0, 0, home_insertion, 0)).
+
+Singularity: with beta the shaft's angle from straight down, pan and tilt are the azimuth and
+polar angle of the shaft relative to home, ``beta = beta0 + tilt``. ``rcm_to_pose`` is smooth
+everywhere, but at a vertical shaft (beta = 0, i.e. tilt = -beta0) pan and roll turn about the
+same axis and ``pose_to_rcm`` is singular. The home direction sits beta0 (35 deg in the shipped
+scene) away from it, and the scene's tilt limits keep 10 deg clear.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import RobotError
+
+_EZ = np.array([0.0, 0.0, 1.0])
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class RcmFrame:
+    """The trocar c (3,) m and the reference orientation R_ref (3, 3); precomputes u and beta0."""
+
+    trocar: np.ndarray
+    ref: np.ndarray
+
+    def __post_init__(self):
+        ref = self.ref.rotation if isinstance(self.ref, pin.SE3) else np.asarray(self.ref, float)
+        object.__setattr__(self, "ref", ref.copy())
+        object.__setattr__(self, "trocar", np.asarray(self.trocar, float).copy())
+        d0 = ref[:, 2]
+        u = np.cross(d0, _EZ)
+        n = np.linalg.norm(u)
+        if n < math.sin(math.radians(5.0)):
+            raise RobotError("RCM reference shaft is within 5 deg of vertical: pan/tilt are singular "
+                             "there; tilt home_direction in robots/scene.toml")
+        u /= n
+        K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+        object.__setattr__(self, "_K", K)
+        object.__setattr__(self, "_K2", K @ K)
+        object.__setattr__(self, "_u", u)
+        object.__setattr__(self, "beta0", math.acos(max(-1.0, min(1.0, -d0[2]))))
+        object.__setattr__(self, "psi0", math.atan2(d0[1], d0[0]))
+
+    def ru(self, tilt: float) -> np.ndarray:
+        """Rotation by ``tilt`` about u (Rodrigues)."""
+        return np.eye(3) + math.sin(tilt) * self._K + (1.0 - math.cos(tilt)) * self._K2
+
+    def rotation_translation(self, r) -> tuple[np.ndarray, np.ndarray]:
+        """(R, t) of the tool tip for r (4,), as arrays (no SE3 allocation)."""
+        exp3, ez = pin.exp3, _EZ
+        R = exp3(r[0] * ez) @ exp3(r[1] * self._u) @ self.ref @ exp3(r[3] * ez)
+        return R, self.trocar + r[2] * R[:, 2]
+
+    def to_pose(self, r) -> pin.SE3:
+        R, t = self.rotation_translation(r)
+        return pin.SE3(R, t)
+
+    def from_pose(self, pose: pin.SE3 | tuple) -> np.ndarray:
+        """r (4,) of a tool pose; the tip is projected on the shaft line (insertion = (t - c).d)."""
+        R, t = (pose.rotation, pose.translation) if isinstance(pose, pin.SE3) else pose
+        d = R[:, 2]
+        beta = math.acos(max(-1.0, min(1.0, -d[2])))
+        psi = math.atan2(d[1], d[0])
+        pan = _wrap(psi - self.psi0)
+        tilt = beta - self.beta0
+        Mr = self.ref.T @ self.ru(-tilt) @ _rz(-pan) @ R
+        roll = math.atan2(Mr[1, 0], Mr[0, 0])
+        return np.array([pan, tilt, float((t - self.trocar) @ d), roll])
+
+
+def rcm_to_pose(trocar, r, ref) -> pin.SE3:
+    """Tool tip pose (world) implied by r = (pan, tilt, insertion, roll) about ``trocar``.
+
+    ``ref`` is the reference orientation (3x3 or pin.SE3), normally the home tip orientation.
+    """
+    return RcmFrame(trocar, ref).to_pose(r)
+
+
+def pose_to_rcm(trocar, pose, ref) -> np.ndarray:
+    """Inverse of ``rcm_to_pose`` for poses whose shaft passes through the trocar (4,)."""
+    return RcmFrame(trocar, ref).from_pose(pose)

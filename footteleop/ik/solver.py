@@ -1,0 +1,261 @@
+"""``RcmIK``: one damped least-squares step per control cycle (1 kHz) about a trocar.
+
+Task (6 rows, all expressed in the tool-tip frame, Jacobian J = pin LOCAL frame Jacobian at the tip):
+
+    RCM   (2)  w = R^T (c - t), the trocar seen from the tip; the shaft is the tip's z axis, so
+               w_x = w_y = 0 means the shaft passes through the trocar c. Exact derivative:
+               dw/dt = -v - omega x w  =>  rows  J_v,x + w_z J_w,y - w_y J_w,z  and
+                                                   J_v,y + w_x J_w,z - w_z J_w,x   (sign folded into e)
+    tip   (3)  e_p = R^T (t* - t), rows J_v (local linear velocity)
+    roll  (1)  e_roll = angle about z of R^T R*, row J_w,z
+
+RCM + tip position fix the shaft line, roll fixes the rest, so this is the full 6-D pose implied
+by r, but written so the RCM rows can outweigh the tip rows (``rcm_weight``): when a target cannot
+be reached (joint limits, reach), the solver gives up tip accuracy, not the incision.
+
+Step (W the row weights, e_w = W e, J_w = W T J):
+
+    z   = dt (k_post (q_home - q) + k_lim g_lim(q))          posture + joint-limit push (nullspace)
+    A   = J_w J_w^T = V diag(s_i^2) V^T                       (6x6, LAPACK dsyevd)
+    dq  = z + J_w^T V diag(1 / (s_i^2 + mu_i^2)) V^T (e_w - J_w z)
+    mu_i^2 = lam0^2 + lam_s^2 max(0, 1 - s_i^2 / eps^2)     (damping only on small singular values)
+
+Singularities: kappa, the condition number of the arm's tip Jacobian (angular rows times
+``singular_length``; the RCM task itself is singular exactly there, or at zero insertion), scales
+the tip and roll error by a factor that falls linearly from 1 at ``condition_slow * kappa_home`` to
+``min_scale`` at ``condition_stop * kappa_home`` (MoveIt Servo's rule, thresholds relative to home
+because the instrument's lever makes absolute values scene-dependent). It is a function of q, so
+the slow-down is smooth and stateless, and never 0, so the user can back out. Damping ramps in
+only for singular values of J_w below ``singular_threshold``. Limits, in this order, every cycle:
+  1. position: joints whose step would cross q_limit -/+ margin are fixed at that bound and the
+     task is re-solved with the remaining joints (a small active set, at most nq passes);
+  2. velocity: the whole dq is scaled by one factor so |dq_i| <= v_max_i dt (direction kept, so
+     the RCM stays satisfied to first order);
+  3. a final clip to the box guarantees both limits (ruckig community has no position limits).
+Reported errors are those of the input q against this cycle's target (m): they include one cycle
+of target motion.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from .rcm import RcmFrame
+
+DEFAULTS = {
+    "dt": 1e-3, "velocity_scale": 0.9, "position_margin": math.radians(1.0),
+    "rcm_weight": 10.0, "roll_length": 0.10, "damping": 1e-4, "singular_damping": 0.01,
+    "singular_threshold": 0.004, "singular_length": 0.3, "condition_slow": 3.0,
+    "condition_stop": 10.0, "min_scale": 0.1,
+    "posture_gain": 2.0, "limit_gain": 5.0, "limit_zone": math.radians(10.0),
+    "max_tip_step": 0.002, "max_roll_step": 0.01,
+}
+
+
+class IKResult(NamedTuple):
+    q: np.ndarray          # (nq,) rad, the new configuration
+    dq: np.ndarray         # (nq,) rad, the step taken (q_new - q)
+    rcm_error: float       # m, trocar to shaft line at the input q
+    tip_error: float       # m, tip to target tip at the input q
+    scale: float           # singularity speed factor in [min_scale, 1]
+    limited: bool          # a position or velocity limit shaped this step
+    condition: float       # condition number of the weighted task Jacobian at the input q
+
+
+class IKRun(NamedTuple):
+    q: np.ndarray          # (n, nq)
+    dq: np.ndarray         # (n, nq)
+    rcm_error: np.ndarray  # (n,) m
+    tip_error: np.ndarray  # (n,) m
+    scale: np.ndarray      # (n,)
+    limited: np.ndarray    # (n,) bool
+    condition: np.ndarray  # (n,)
+
+
+class RcmIK:
+    """Differential IK for ``arm`` (footteleop.robot.Arm) about its trocar.
+
+    Parameters default to the ``[ik]`` section of robots/scene.toml (pass ``config=scene.ik``)
+    and may be overridden by keyword. ``rcm_limits`` (4, 2) clamps r targets (None: no clamp).
+    """
+
+    def __init__(self, arm, dt: float | None = None, config: dict | None = None,
+                 rcm_limits: np.ndarray | None = None, **overrides):
+        p = {**DEFAULTS, **(config or {}), **overrides}
+        if dt is not None:
+            p["dt"] = dt
+        self.params = p
+        self.arm = arm
+        self.model, self.data = arm.model, arm.model.createData()
+        self.frame = arm.tool_frame
+        self.nq = arm.model.nq
+        self.dt = float(p["dt"])
+        self.q_home = np.asarray(arm.q_home, float).copy()
+        self.trocar = np.asarray(arm.trocar, float).copy()
+        pin.framesForwardKinematics(self.model, self.data, self.q_home)
+        self.rcm = RcmFrame(self.trocar, self.data.oMf[self.frame].rotation.copy())
+        self.rcm_limits = None if rcm_limits is None else np.asarray(rcm_limits, float)
+        m = p["position_margin"]
+        self.q_lo, self.q_hi = arm.q_min + m, arm.q_max - m          # soft position box
+        self.q_min, self.q_max = arm.q_min.copy(), arm.q_max.copy()  # hard (URDF)
+        self.v_step = arm.v_max * p["velocity_scale"] * self.dt       # rad per cycle
+        self._zone = p["limit_zone"]
+        # row weights folded into T: J_w = T J, T updated in place each cycle
+        wr, wl = p["rcm_weight"], p["roll_length"]
+        T = np.zeros((6, 6))
+        T[0, 0] = T[1, 1] = wr
+        T[2, 0] = T[3, 1] = T[4, 2] = 1.0
+        T[5, 5] = wl
+        self._T, self._wr, self._wl = T, wr, wl
+        self._e = np.zeros(6)
+        self._lam0 = p["damping"] ** 2
+        self._lams = p["singular_damping"] ** 2
+        self._eps2 = p["singular_threshold"] ** 2
+        self._kp = p["posture_gain"] * self.dt
+        self._kl_z = p["limit_gain"] * self.dt / self._zone
+        self._neg_zone = -self._zone
+        L = p["singular_length"]
+        self._lscale = np.array([1.0, 1.0, 1.0, L, L, L])[:, None]
+        self.condition_home = self._condition(self.q_home)
+        self._k_slow = p["condition_slow"] * self.condition_home
+        self._k_stop = p["condition_stop"] * self.condition_home
+        self._s_min = p["min_scale"]
+        self._tip_max, self._roll_max = p["max_tip_step"], p["max_roll_step"]
+
+    def _condition(self, q) -> float:
+        """Condition number of the tip Jacobian with angular rows times ``singular_length``."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        J = pin.getFrameJacobian(self.model, self.data, self.frame, pin.LOCAL) * self._lscale
+        s = np.linalg.svd(J, compute_uv=False)
+        return float(s[0] / s[-1])
+
+    # ---------------------------------------------------------------- targets
+    def target(self, r) -> tuple[np.ndarray, np.ndarray]:
+        """(R*, t*) for RCM coordinates r (4,), clamped to ``rcm_limits``."""
+        r = np.asarray(r, float)
+        if self.rcm_limits is not None:
+            r = np.minimum(np.maximum(r, self.rcm_limits[:, 0]), self.rcm_limits[:, 1])
+        return self.rcm.rotation_translation(r)
+
+    def home_rcm(self) -> np.ndarray:
+        """r at q_home: (0, 0, home insertion, 0)."""
+        pin.framesForwardKinematics(self.model, self.data, self.q_home)
+        return self.rcm.from_pose(self.data.oMf[self.frame])
+
+    # ------------------------------------------------------------------- step
+    def step(self, q: np.ndarray, target) -> IKResult:
+        """One cycle from q toward ``target``: RCM coordinates r (4,) or a tool pose (pin.SE3)."""
+        if isinstance(target, pin.SE3):
+            Rt, tt = target.rotation, target.translation
+        else:
+            Rt, tt = self.target(target)
+        return self._step(np.asarray(q, float), Rt, tt)
+
+    def _solve(self, Jw, e, z, out):
+        """out = z + Jw^T (Jw Jw^T + mu^2)^-1 (e - Jw z); returns the condition number of Jw."""
+        s2, V, _ = lapack.dsyevd(Jw @ Jw.T)
+        mu2 = self._lam0 + self._lams * np.maximum(0.0, 1.0 - s2 / self._eps2)
+        y = V.T @ (e - Jw @ z)
+        y /= s2 + mu2
+        np.add(z, Jw.T @ (V @ y), out=out)
+        return math.sqrt(s2[-1] / max(s2[0], 1e-300))
+
+    def _step(self, q, Rt, tt) -> IKResult:
+        m, d, f = self.model, self.data, self.frame
+        pin.computeJointJacobians(m, d, q)                 # forward kinematics included
+        M = pin.updateFramePlacement(m, d, f)
+        R, t = M.rotation, M.translation
+        J = pin.getFrameJacobian(m, d, f, pin.LOCAL)
+        RT = R.T
+        w = RT @ (self.trocar - t)                          # trocar in the tool frame
+        ep = RT @ (tt - t)                                  # tip error in the tool frame
+        Mr = RT @ Rt
+        eroll = math.atan2(Mr[1, 0] - Mr[0, 1], Mr[0, 0] + Mr[1, 1])
+        wx, wy, wz = w.tolist()
+        rcm_err = math.hypot(wx, wy)
+        tip_err = math.sqrt(ep @ ep)
+
+        # singularity measure: the arm's own tip Jacobian, angular rows times a length
+        Js = J * self._lscale
+        s6 = lapack.dsyev(Js @ Js.T, compute_v=0)[0]
+        cond = math.sqrt(s6[-1] / max(s6[0], 1e-300))
+        if cond <= self._k_slow:
+            scale = 1.0
+        else:
+            scale = 1.0 - min(1.0, (cond - self._k_slow) / (self._k_stop - self._k_slow)) * (1.0 - self._s_min)
+
+        T, wr = self._T, self._wr
+        T[0, 4], T[0, 5] = wr * wz, -wr * wy
+        T[1, 3], T[1, 5] = -wr * wz, wr * wx
+        Jw = T @ J
+        e = self._e
+        e[0], e[1] = wr * wx, wr * wy
+        e[2:5] = ep * (scale * (min(1.0, self._tip_max / tip_err) if tip_err > 0.0 else 1.0))
+        e[5] = self._wl * scale * max(-self._roll_max, min(self._roll_max, eroll))
+
+        # step box (position soft box and velocity), and the nullspace posture / limit push
+        pl = self.q_lo - q
+        ph = self.q_hi - q
+        vs = self.v_step
+        z = self._kp * (self.q_home - q)
+        if (pl > self._neg_zone).any() or (ph < self._zone).any():
+            z += self._kl_z * (np.maximum(0.0, pl + self._zone) - np.maximum(0.0, self._zone - ph))
+
+        dq = np.empty(self.nq)
+        self._solve(Jw, e, z, dq)
+
+        # 1. position limits: fix violators at their bound, re-solve with the others
+        limited = False
+        if (dq > ph).any() or (dq < pl).any():
+            limited = True
+            dq = self._active_set(Jw, e, z, dq, pl, ph)
+        # 2. velocity limits: one common factor keeps the task direction
+        ratio = (np.abs(dq) / vs).max()
+        if ratio > 1.0:
+            limited = True
+            dq /= ratio
+        # 3. guarantee: the box of both limits (a no-op unless q started outside the soft box)
+        hi = np.maximum(np.minimum(ph, vs), -vs)
+        np.minimum(np.maximum(dq, np.minimum(np.maximum(pl, -vs), hi), out=dq), hi, out=dq)
+        return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, cond)
+
+    def _active_set(self, Jw, e, z, dq, pl, ph):
+        fixed = np.zeros(self.nq, bool)
+        out = dq.copy()
+        for _ in range(self.nq):
+            over, under = out > ph, out < pl
+            viol = (over | under) & ~fixed
+            if not viol.any():
+                break
+            out[over & ~fixed] = ph[over & ~fixed]
+            out[under & ~fixed] = pl[under & ~fixed]
+            fixed |= viol
+            free = ~fixed
+            if not free.any():
+                break
+            Jf = Jw[:, free]
+            x = np.empty(int(free.sum()))
+            self._solve(Jf, e - Jw[:, fixed] @ out[fixed], z[free], x)
+            out[free] = x
+        return out
+
+    # ------------------------------------------------------------------ batch
+    def run(self, q0: np.ndarray, targets) -> IKRun:
+        """Apply ``step`` to each target in turn from q0 (targets (n, 4) r, or a list of SE3)."""
+        n = len(targets)
+        Q, DQ = np.empty((n, self.nq)), np.empty((n, self.nq))
+        er, et, sc, cd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        lim = np.zeros(n, bool)
+        q = np.asarray(q0, float).copy()
+        for i in range(n):
+            res = self.step(q, targets[i])
+            q = res.q
+            Q[i], DQ[i] = res.q, res.dq
+            er[i], et[i], sc[i], lim[i], cd[i] = (res.rcm_error, res.tip_error, res.scale,
+                                                  res.limited, res.condition)
+        return IKRun(Q, DQ, er, et, sc, lim, cd)
