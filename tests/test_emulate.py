@@ -150,8 +150,11 @@ def test_cli_emulate_udp(tmp_path, capsys):
 
 def test_cli_emulate_errors(capsys):
     assert main(["emulate", "--replay", "nope.csv", "--to", "pty"]) == 2
-    assert main(["emulate", "--sim", "--to", "pty"]) == 2
-    assert "not available yet" in capsys.readouterr().err
+    assert main(["emulate", "--sim", "nobody", "--to", "pty"]) == 2
+    assert main(["emulate", "--replay", "x.csv", "--to", "tcp://127.0.0.1:1"]) == 2
+    assert main(["emulate", "--sim", "--to", "tcp://127.0.0.1:1"]) == 2
+    err = capsys.readouterr().err
+    assert "recording not found" in err and "unknown subject" in err and "--to" in err
 
 
 def test_lsl_end_to_end():

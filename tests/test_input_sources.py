@@ -33,7 +33,7 @@ def test_uri_dispatch():
 
 @pytest.mark.parametrize("uri", ["tcp://x", "replay:", "serial://", "serial:///dev/x?format=hex",
                                  "serial:///dev/x?baud=fast", "replay:/nonexistent.csv",
-                                 "sim:", "lsl://"])
+                                 "sim:bob", "sim:?seed=x", "sim:?colour=red", "lsl://"])
 def test_bad_uris_raise_named_errors(uri):
     with pytest.raises(FootTeleopError):   # InputError, or RecordingError for a missing file
         open_input(uri)
@@ -92,3 +92,13 @@ def test_resample_is_linear_interpolation():
 def test_replay_rejects_bad_rate():
     with pytest.raises(InputError):
         ReplaySource("replay:x", np.arange(3.0), np.zeros((3, 8)), rate="slow")
+
+
+def test_sim_streams_a_virtual_subject():
+    with open_input("sim:subject09?rate=fast") as src:
+        got = [src.read(0) for _ in range(100)]
+    assert src.meta["synthetic"] == "true" and src.meta["subject"] == "subject09"
+    assert [s.seq for s in got] == list(range(100))
+    np.testing.assert_allclose(np.diff([s.t_device for s in got]), 1 / 50)   # the paper's 50 Hz
+    f = np.array([s.forces for s in got])
+    assert np.all(np.isfinite(f)) and 4 < np.median(f[:, :6]) < 7           # ~5.6 N pretension

@@ -23,8 +23,11 @@ def configure(p) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--replay", metavar="CSV",
                      help="recording to play (path, or a shipped name like subject09.csv)")
-    src.add_argument("--sim", action="store_true",
-                     help="stream a virtual subject (footteleop.subjects) instead of a recording")
+    src.add_argument("--sim", nargs="?", const="subject09", metavar="SUBJECT",
+                     help="stream a virtual subject (synthetic; default subject09) through the "
+                          "paper's protocol instead of a recording")
+    p.add_argument("--seed", type=int, default=None,
+                   help="with --sim: draw the virtual subject from the cohort population with this seed")
     p.add_argument("--to", required=True, metavar="URI",
                    help="udp://127.0.0.1:9870 | pty | serial:///dev/ttyX?baud=921600 | lsl://NAME")
     p.add_argument("--rate", type=float, default=1000.0, metavar="HZ",
@@ -41,18 +44,21 @@ def configure(p) -> None:
 def run(args) -> int:
     from ..input.emulator import Emulator
     from ..input.replay import load_forces
+    from ..input.sim import simulate_forces
 
-    if args.sim:
-        raise InputError("--sim: the virtual subject simulator (footteleop.subjects) is not "
-                         "available yet; use --replay subject09.csv")
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"--duration must be > 0 s, got {args.duration}")
-    t, forces = load_forces(args.replay)
+    if args.sim:
+        t, forces, _ = simulate_forces(args.sim, args.seed)
+        what = f"virtual {args.sim} (synthetic)"
+    else:
+        t, forces = load_forces(args.replay)
+        what = args.replay
     em = Emulator(t, forces, args.to, rate=args.rate, duration=args.duration, loop=args.loop,
                   format=args.format, link=args.link)
     em.start()
     where = em.path or args.to
-    print(f"emulate: {args.replay} -> {where} at {args.rate:g} Hz"
+    print(f"emulate: {what} -> {where} at {args.rate:g} Hz"
           f"{' (looping)' if args.loop else ''}; epoch perf_counter={em_epoch(em):.6f} s; "
           "Ctrl-C to stop", flush=True)
     if em.path:

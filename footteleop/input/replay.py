@@ -56,7 +56,7 @@ class ReplaySource(InputSource):
         if t.size == 0:
             raise InputError(f"{uri}: recording has no samples; record some first")
         self.t, self.forces = t - t[0], forces
-        self.duration = float(self.t[-1]) + (self.t[1] if t.size > 1 else 0.0)
+        self.duration = float(self.t[-1] + (self.t[1] if t.size > 1 else 0.0))  # one lap, s
         if rate in ("realtime", None):
             self._offsets = self.t
         elif rate == "fast":
@@ -109,7 +109,7 @@ class ReplaySource(InputSource):
                 return None
             sleep_until(due)
         self._k += 1
-        s = Sample(self._k - 1, lap * self.duration + float(self.t[i]), time.perf_counter(),
+        s = Sample(self._k - 1, float(lap * self.duration + self.t[i]), time.perf_counter(),
                    self.forces[i].copy())
         self.stats.received += 1
         return s
