@@ -1,0 +1,167 @@
+"""RCM coordinates and the RcmIK step: tracking, limits, singularities, batch = loop."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from footteleop.ik import RcmFrame, RcmIK, pose_to_rcm, rcm_to_pose
+from footteleop.robot import load_scene
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene()
+
+
+@pytest.fixture(scope="module")
+def foot(scene):
+    return scene.arm("foot")
+
+
+def _ik(scene, arm, **kw):
+    return RcmIK(arm, config=scene.ik, **kw)
+
+
+def test_rcm_round_trip(foot):
+    ref = foot.tool_pose(foot.q_home)
+    rng = np.random.default_rng(0)
+    F = RcmFrame(foot.trocar, ref.rotation)
+    for _ in range(200):
+        r = np.array([rng.uniform(-3, 3), rng.uniform(-0.5, 0.5), rng.uniform(-0.1, 0.3), rng.uniform(-3, 3)])
+        P = rcm_to_pose(foot.trocar, r, ref)
+        # the tip is on the shaft line through the trocar, at the given depth
+        d = P.rotation[:, 2]
+        assert np.allclose(P.translation, foot.trocar + r[2] * d)
+        assert np.allclose(pose_to_rcm(foot.trocar, P, ref), r, atol=1e-9)
+        assert np.allclose(F.from_pose(F.to_pose(r)), r, atol=1e-9)
+    # tilt + moves the shaft away from vertical, pan turns it about world z
+    d0 = ref.rotation[:, 2]
+    d1 = rcm_to_pose(foot.trocar, [0, 0.1, 0.1, 0], ref).rotation[:, 2]
+    assert np.arccos(-d1[2]) == pytest.approx(np.arccos(-d0[2]) + 0.1)
+    d2 = rcm_to_pose(foot.trocar, [0.2, 0, 0.1, 0], ref).rotation[:, 2]
+    assert d2[2] == pytest.approx(d0[2])
+    assert np.arctan2(d2[1], d2[0]) - np.arctan2(d0[1], d0[0]) == pytest.approx(0.2)
+
+
+def test_home_is_r_zero(scene, foot):
+    ik = _ik(scene, foot)
+    assert np.allclose(ik.home_rcm(), [0, 0, foot.home_insertion, 0], atol=1e-5)
+
+
+def _smooth(r0, n, dt=1e-3):
+    t = np.arange(n) * dt
+    r = np.tile(r0, (n, 1))
+    # all four at once, peak rates inside the [trajectory] limits (30 deg/s, 5 cm/s, 90 deg/s)
+    r[:, 0] += 0.3 * np.sin(2 * np.pi * 0.25 * t)         # pan +-17 deg, 27 deg/s peak
+    r[:, 1] += 0.25 * np.sin(2 * np.pi * 0.15 * t) ** 2   # tilt 0..14 deg
+    r[:, 2] += 0.03 * np.sin(2 * np.pi * 0.25 * t)        # insertion +-3 cm, 4.7 cm/s peak
+    r[:, 3] += 0.8 * np.sin(2 * np.pi * 0.15 * t)         # roll +-46 deg, 43 deg/s peak
+    return r
+
+
+@pytest.mark.parametrize("name", ["foot", "left"])
+def test_tracks_smooth_rcm_trajectory(scene, name):
+    arm = scene.arm(name)
+    ik = _ik(scene, arm, rcm_limits=scene.rcm_limits)
+    targets = _smooth(ik.home_rcm(), 3000)
+    out = ik.run(arm.q_home, targets)
+    rcm_after, tip_after = [], []
+    for q, r in zip(out.q, targets):               # errors of the new q against its target
+        M = arm.tool_pose(q)
+        R, t = ik.target(r)
+        tip_after.append(np.linalg.norm(M.translation - t))
+        rcm_after.append(arm.rcm_error(q))
+    assert max(rcm_after) < 0.5e-3
+    assert np.percentile(tip_after, 99) < 1e-3
+    assert out.rcm_error.max() < 0.5e-3 and np.percentile(out.tip_error, 99) < 1e-3
+
+
+def _adversarial(r0, n, rng):
+    """Piecewise targets that jump far outside the reachable set (synthetic)."""
+    r = np.empty((n, 4))
+    i = 0
+    while i < n:
+        k = int(rng.integers(50, 600))
+        kind = rng.integers(0, 4)
+        if kind == 0:   # anywhere, far outside
+            v = r0 + rng.uniform([-3, -1.5, -0.3, -6], [3, 1.5, 0.8, 6])
+        elif kind == 1:  # insertion pushed past its range for seconds
+            v = r0 + np.array([0, 0, rng.choice([-0.5, 1.0]), 0])
+            k = 2000
+        elif kind == 2:  # straight down through the pan/tilt singularity and beyond
+            v = r0 + np.array([rng.uniform(-3, 3), -np.radians(35) - rng.uniform(0, 0.3), 0.1, 0])
+        else:           # per-cycle noise around home
+            v = r0 + rng.normal(0, 0.3, 4)
+        r[i:i + k] = v
+        if kind == 3:
+            r[i:i + k] += rng.normal(0, 0.2, (min(k, n - i), 4))[: min(k, n - i)]
+        i += k
+    return r
+
+
+def test_limits_never_exceeded_under_adversarial_targets(scene, foot):
+    rng = np.random.default_rng(4)
+    ik = _ik(scene, foot)                          # no clamp of r: targets really are unreachable
+    targets = _adversarial(ik.home_rcm(), 10_000, rng)
+    out = ik.run(foot.q_home, targets)
+    assert np.all(np.isfinite(out.q))
+    assert np.all(out.q >= foot.q_min) and np.all(out.q <= foot.q_max)
+    vmax = foot.v_max * ik.dt
+    assert np.all(np.abs(out.dq) <= vmax * (1 + 1e-12))
+    assert out.limited.any()                       # the test did push into the limits
+    # even with impossible targets the RCM weight keeps the shaft near the trocar
+    assert np.percentile(out.rcm_error, 99) < 5e-3
+
+
+def test_limits_hold_from_a_start_at_the_limit(scene, foot):
+    ik = _ik(scene, foot)
+    q0 = foot.q_home.copy()
+    q0[3] = foot.q_max[3]                          # elbow exactly at its upper limit
+    targets = np.tile(ik.home_rcm() + [0, 0, 0.5, 0], (500, 1))
+    out = ik.run(q0, targets)
+    assert np.all(out.q >= foot.q_min) and np.all(out.q <= foot.q_max)
+    assert np.all(np.abs(out.dq) <= foot.v_max * ik.dt * (1 + 1e-12))
+
+
+def test_pose_targets_and_r_targets_agree(scene, foot):
+    ik = _ik(scene, foot)
+    r = ik.home_rcm() + [0.05, 0.02, 0.01, 0.1]
+    a = ik.step(foot.q_home, r)
+    b = ik.step(foot.q_home, ik.rcm.to_pose(r))
+    assert np.array_equal(a.q, b.q)
+
+
+def test_batch_equals_loop(scene, foot):
+    ik = _ik(scene, foot, rcm_limits=scene.rcm_limits)
+    targets = _adversarial(ik.home_rcm(), 1500, np.random.default_rng(1))
+    out = ik.run(foot.q_home, targets)
+    q = foot.q_home.copy()
+    for i, r in enumerate(targets):
+        res = ik.step(q, r)
+        q = res.q
+        assert np.array_equal(q, out.q[i]) and res.rcm_error == out.rcm_error[i]
+        assert res.limited == out.limited[i] and res.scale == out.scale[i]
+
+
+def test_smooth_slowdown_near_singularity(scene, foot):
+    """Configurations along a path into an elbow singularity, same Cartesian command at each."""
+    ik = _ik(scene, foot)
+    q_sing = foot.q_home.copy()
+    q_sing[3] = -0.5                               # about 40 x the home condition number
+    lam = np.linspace(0.0, 1.0, 1000)
+    scales, speeds, conds = [], [], []
+    for l in lam:
+        q = foot.q_home + l * (q_sing - foot.q_home)
+        M = foot.tool_pose(q)
+        target = pin.SE3(M.rotation, M.translation + np.array([0.002, 0.0, 0.0]))
+        res = ik.step(q, target)
+        scales.append(res.scale)
+        conds.append(res.condition)
+        speeds.append(np.abs(res.dq).max())
+        assert np.all(np.abs(res.dq) <= foot.v_max * ik.dt * (1 + 1e-12))
+    scales, conds = np.array(scales), np.array(conds)
+    assert scales[0] == 1.0 and scales[-1] < 0.3    # slowed down near the singularity
+    assert np.max(np.abs(np.diff(scales))) < 0.05   # gradually, no jump
+    assert conds[-1] > 10 * conds[0]
+    # bounded: the joint step near the singularity stays of the order of the one at home
+    assert max(speeds[-20:]) <= 2.0 * max(speeds[:20]) + 1e-12
