@@ -102,3 +102,49 @@ def test_sim_streams_a_virtual_subject():
     np.testing.assert_allclose(np.diff([s.t_device for s in got]), 1 / 50)   # the paper's 50 Hz
     f = np.array([s.forces for s in got])
     assert np.all(np.isfinite(f)) and 4 < np.median(f[:, :6]) < 7           # ~5.6 N pretension
+
+
+def test_udp_source_counts_bad_datagrams_over_a_real_socket():
+    import socket
+
+    from footteleop.input import encode_datagram
+
+    f = np.full(8, 5.6)
+    with open_input("udp://127.0.0.1:0") as src, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+        for d in [encode_datagram(0, 0, f), b"junk", encode_datagram(1, 1000, f),
+                  encode_datagram(1, 1000, f), encode_datagram(3, 3000, f),
+                  encode_datagram(2, 2000, f), encode_datagram(4, 4000, f)[:-1] + b"\x00",
+                  encode_datagram(5, 5000, f)]:
+            tx.sendto(d, src.address)
+        got = []
+        while (s := src.read(0.2)) is not None:
+            got.append(s.seq)
+    assert got == [0, 1, 3, 5]
+    st = src.stats
+    assert st.reasons == {"bad_length": 1, "duplicated": 1, "reordered": 1, "bad_crc": 1}
+    assert st.lost == 2 and st.received == 4          # 2 late, 4 corrupt
+
+
+def test_serial_source_resyncs_on_garbage_over_a_pty():
+    import os
+    import tty
+
+    from footteleop.input import encode_binary
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    try:
+        f = np.full(8, 5.6)
+        with open_input(f"serial://{os.ttyname(slave)}?format=binary") as src:
+            os.write(master, encode_binary(0, 0, f) + b"\xa5\x5a\xff noise" + encode_binary(1, 1000, f)[:30]
+                     + encode_binary(2, 2000, f) + encode_binary(3, 3000, f))
+            got = []
+            while (s := src.read(0.2)) is not None:
+                got.append(s.seq)
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert got == [0, 2, 3]
+    assert src.stats.lost == 1 and src.stats.reasons["truncated"] == 1
+    assert src.stats.reasons["bad_length"] == 1
