@@ -156,6 +156,10 @@ def _text(text: str, size: float = 0.17) -> tuple[g.Geometry, g.Material]:
     return _Plane(size, size), g.MeshBasicMaterial(map=tex, transparent=True)
 
 
+def _same(a, b) -> bool:
+    return a is not None and b is not None and np.array_equal(a, np.asarray(b, float))
+
+
 class SceneViewer:
     """Show a scene (``footteleop.robot.load_scene()``) in a connected ``meshcat.Visualizer``.
 
@@ -182,6 +186,7 @@ class SceneViewer:
         self.foot_arm = foot_arm or next(
             (a.name for a in self.arms if _get(a, "role") == "foot"), self.arms[-1].name)
         self._hud_state: dict[str, bool] = {}
+        self._last: dict = {}
         self._viz: dict[str, MeshcatVisualizer] = {}
         self.target = self._bounds()[0]
         self.root.delete()
@@ -242,7 +247,8 @@ class SceneViewer:
         d /= np.linalg.norm(d)
         dist = margin * radius / np.sin(np.radians(fov_deg) / 2)
         off = dist * d
-        # /Cameras/default/rotated is Rx(+90 deg): local (a, b, c) is world (a, -c, b).
+        self.camera_position = centre + off  # world, m; the camera looks at ``centre``
+        self.camera_fov = float(fov_deg)        # /Cameras/default/rotated is Rx(+90 deg): local (a, b, c) is world (a, -c, b).
         self.vis["/Cameras/default"].set_transform(np.eye(4))
         # turn the HUD row (its -y face) toward the camera, seen from above
         hud = self.root["hud"]
@@ -347,19 +353,28 @@ class SceneViewer:
 
     # -- per frame -----------------------------------------------------------------------
     def update(self, state: ViewerState) -> None:
-        """Move the arms, pedal, tip overlays and indicators to ``state``."""
+        """Move the arms, pedal, tip overlays and indicators to ``state``.
+
+        Only what changed since the last update is sent (an arm holding still costs nothing),
+        which keeps the viewer thread's share of the GIL small.
+        """
+        last = self._last
         for name, q in state.q.items():
             viz = self._viz.get(name)
-            if viz is not None:
-                viz.display(np.asarray(q, float))
-        self._update_pedal(np.asarray(state.pedal, float))
+            q = np.asarray(q, float)
+            if viz is not None and not _same(last.get(("q", name)), q):
+                viz.display(q)
+                last[("q", name)] = q.copy()
+        pedal = np.asarray(state.pedal, float)
+        if not _same(last.get("pedal"), pedal):
+            self._update_pedal(pedal)
+            last["pedal"] = pedal.copy()
         for key, p in (("commanded", state.tip_commanded), ("actual", state.tip_actual)):
             node = self.root[f"tips/{key}"]
-            if p is None:
-                self._set_visible(f"tip_{key}", node, False)
-            else:
-                self._set_visible(f"tip_{key}", node, True)
+            self._set_visible(f"tip_{key}", node, p is not None)
+            if p is not None and not _same(last.get(key), p):
                 node.set_transform(tf.translation_matrix(np.asarray(p, float)))
+                last[key] = np.array(p, float)
         modes = np.asarray(state.modes, bool)
         for key, on in zip(DOF_NAMES, modes):
             self._set_hud(key, bool(on))
