@@ -1,0 +1,66 @@
+"""Subject models: eight load-cell forces -> four normalised DOFs D = (x, y, phi, theta).
+
+``kinematic`` (forward kinematics, the paper's baseline), ``ica`` (the paper's FastICA mapping,
+section VI) and ``ridge`` (ours, the default: a supervised linear decoder chosen by
+cross-validation on the calibration block). One interface (``Mapping``): ``fit``, ``transform``,
+``step``, ``zero_band``, ``save``/``load_model`` (JSON). See docs/mapping.md.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from ..errors import ModelError
+from .base import Mapping, default_zero_band
+from .ica import ICAMapping
+from .kinematic import KinematicMapping
+from .ridge import RidgeMapping
+
+MAPPINGS: dict[str, type[Mapping]] = {
+    "kinematic": KinematicMapping,
+    "ica": ICAMapping,
+    "ridge": RidgeMapping,
+}
+#: our mapping, the default everywhere (reports name it)
+DEFAULT_MAPPING = "ridge"
+#: other names accepted by fit_mapping / --method
+ALIASES = {"ours": DEFAULT_MAPPING, "default": DEFAULT_MAPPING}
+
+
+def resolve_name(name: str) -> str:
+    name = ALIASES.get(name, name)
+    if name not in MAPPINGS:
+        raise ModelError(f"unknown mapping {name!r}: use one of {', '.join(MAPPINGS)} "
+                         f"(or {', '.join(ALIASES)})")
+    return name
+
+
+def fit_mapping(name: str, calibration, device=None) -> Mapping:
+    """A fitted mapping of method ``name`` on the calibration recording (its single1 block)."""
+    return MAPPINGS[resolve_name(name)]().fit(calibration, device)
+
+
+def load_model(path: str | os.PathLike) -> Mapping:
+    """Read a model saved by ``Mapping.save``; any fault -> ModelError (one line)."""
+    path = Path(path)
+    try:
+        d = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ModelError(f"{path}: model file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{path}: cannot read model file ({exc.__class__.__name__})") from None
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"{path}: not JSON (line {exc.lineno}: {exc.msg}); "
+                         "give a model written by 'footteleop calibrate'") from None
+    if not isinstance(d, dict) or d.get("format") != "footteleop-mapping":
+        raise ModelError(f"{path}: not a footteleop mapping model (no format field)")
+    method = d.get("method")
+    if method not in MAPPINGS:
+        raise ModelError(f"{path}: unknown mapping method {method!r}")
+    return MAPPINGS[method].from_dict(d, str(path))
+
+
+__all__ = ["Mapping", "MAPPINGS", "DEFAULT_MAPPING", "ALIASES", "fit_mapping", "load_model",
+           "resolve_name", "default_zero_band", "KinematicMapping", "ICAMapping", "RidgeMapping"]

@@ -1,0 +1,108 @@
+"""The analysis pipeline of sections V-B and VI: recording -> per-block accuracy per method.
+
+Per block (single1 = set 1, single2 = set 2, diagonal = set 3):
+
+1. moving average of 9 samples (50 Hz) on the eight raw readings (``signal.MovingAverage``);
+2. home f_0 from the block's initial rest (``signal.Tare``, via ``block_home``);
+3. point P of the kinematic pose (``metrics.foot_point``), static samples removed
+   (speed < 0.005 m/s, ``signal.static_mask``); the same samples are scored for every method;
+4. the method's raw outputs r (fit on single1), min-max normalised to [-1, 1] *per block*
+   (``normalise="block"``, the paper: "converted to the same range [-1,1] through a min-max
+   normalization ... calibrated to the zero for each consecutive set of data"), or with the
+   calibration block's scales (``normalise="calibration"``, what a live system can do);
+5. zero band (30 % x, y; 40 % phi, theta), ``metrics.direction_accuracy`` (diagonals rotated 45
+   deg, phi not counted; the band applied after the rotation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..directions import BLOCKS, HOME
+from ..metrics import direction_accuracy, direction_accuracy_by_code, foot_path_error, foot_point
+from ..signal import MovingAverage, static_mask
+from .kinematic import pose_from_forces
+from .base import apply_scale, block_home, piecewise_scale
+
+SETS = {"single1": "set1", "single2": "set2", "diagonal": "set3"}
+
+
+def moving_mask(F: np.ndarray, home: np.ndarray, device, fs: float) -> np.ndarray:
+    """True for non-static samples: speed of P (kinematic pose) >= 0.005 m/s (section V-B)."""
+    pose = pose_from_forces(device, F) - pose_from_forces(device, home)[0]
+    return ~static_mask(foot_point(pose), fs)
+
+
+class Block:
+    """One block after steps 1-3: filtered forces, home, kinematic pose, moving mask, labels."""
+
+    def __init__(self, rec, device):
+        self.name = rec.block[0]
+        self.fs = rec.sample_rate_hz
+        self.F = MovingAverage(9).batch(rec.forces)
+        self.home = block_home(self.F, self.fs)
+        self.pose = pose_from_forces(device, self.F) - pose_from_forces(device, self.home)[0]
+        self.P = foot_point(self.pose)
+        self.moving = ~static_mask(self.P, self.fs)
+        self.target = rec.target
+        self.trial = rec.trial
+        self.keep = self.moving & (self.target != HOME)
+
+
+def split_blocks(rec, device) -> dict[str, Block]:
+    return {b: Block(rec.select(block=b), device) for b in BLOCKS if b in set(rec.block)}
+
+
+def block_outputs(model, blk: Block, normalise: str = "block") -> np.ndarray:
+    """Normalised DOFs (n, 4) of the model on a block (before the zero band)."""
+    r = model.raw(blk.F, blk.home)
+    if normalise == "block":
+        return apply_scale(r, *piecewise_scale(r))
+    return apply_scale(r, model.hi, model.lo)
+
+
+def block_accuracy(model, blk: Block, normalise: str = "block", by_code: bool = False):
+    D = block_outputs(model, blk, normalise)[blk.keep]
+    codes = blk.target[blk.keep]
+    if by_code:
+        return direction_accuracy_by_code(D, codes, band=model.zero_band)
+    return direction_accuracy(D, codes, band=model.zero_band)
+
+
+def evaluate_models(models: dict, blocks: dict[str, Block], normalise: str = "block",
+                    by_code: bool = False) -> dict:
+    """{method: {"set1": a, "set2": a, "set3": a}} (fractions), or per-code dicts."""
+    out = {}
+    for name, model in models.items():
+        out[name] = {SETS[b]: block_accuracy(model, blk, normalise, by_code)
+                     for b, blk in blocks.items()}
+    return out
+
+
+def path_errors_by_code(blocks: dict[str, Block]) -> dict:
+    """{set: {code: E in m}}: foot-path error of the kinematic P per direction (section V-B)."""
+    out = {}
+    for b, blk in blocks.items():
+        res = {}
+        for code in dict.fromkeys(blk.target[blk.keep].tolist()):
+            m = blk.keep & (blk.target == code)
+            res[code] = foot_path_error(blk.P[m], code)
+        out[SETS[b]] = res
+    return out
+
+
+def loto_score(cal, moving: np.ndarray, band: np.ndarray, fit, raw) -> float:
+    """Leave-one-trial-out accuracy on a calibration block: for held-out trial k in 1..3,
+    ``model = fit(train_mask)``, outputs ``raw(model)`` (n, 4) normalised with the training
+    samples' min-max, scored on the held-out trial's moving samples. Mean over the 3 folds."""
+    scores = []
+    for held in (1, 2, 3):
+        test = cal.trial == held
+        if not test.any():
+            continue
+        out = raw(fit(~test))
+        hi, lo = piecewise_scale(out[~test])
+        D = apply_scale(out[test], hi, lo)
+        keep = moving[test]
+        scores.append(direction_accuracy(D[keep], cal.target[test][keep], band=band))
+    return float(np.nanmean(scores)) if scores else float("nan")

@@ -1,0 +1,62 @@
+"""``kinematic``: the paper's baseline mapping, forward kinematics and pitch (eqs. 5, 7, 9-10).
+
+r = pose(f_c) - pose(f_0): Hooke (eq. 7) turns the six spring readings into guide lengths, the
+forward kinematics (eq. 5, via ``FootInterface.pose_from_forces_batch``) gives (x, y, phi), the
+pitch module (eqs. 8, 10) gives theta; re-zeroed at the block's home pose. Then the piecewise
+min-max of ``Mapping`` and the zero band of section VI. In isometric mode the pose saturates at
+the boundary, so this mapping never goes past +-1 (plus noise).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import KinematicsError
+from .base import Mapping
+
+
+def pose_from_forces(device, F: np.ndarray) -> np.ndarray:
+    """Poses (n, 4) from readings (n, 8): ``device.pose_from_forces_batch``; where that refuses
+    the lengths (closure residual over tolerance, which happens with filtered readings at a
+    bottomed spring: the average of a contact force and a free reading gives lengths no rigid
+    pose meets), the Gauss-Newton least-squares pose of the same lengths (eq. 4) instead."""
+    F = np.atleast_2d(np.asarray(F, float))
+    try:
+        return device.pose_from_forces_batch(F)
+    except KinematicsError:
+        from ..device import kinematics as kin
+        from ..device.pitch import pitch_angle
+
+        cfg = device.config
+        L = device.lengths_from_forces(device.check_forces(F))
+        X, _ = kin.forward_numerical(device.base_points, device.mobile_points, L)
+        theta = pitch_angle(F[:, 6], F[:, 7], cfg.levers, cfg.k_pitch, cfg.theta_stop)
+        return np.column_stack([X, theta])
+
+
+class KinematicMapping(Mapping):
+    name = "kinematic"
+
+    def __init__(self, device=None):
+        super().__init__()
+        self.device = device
+
+    def _dev(self):
+        if self.device is None:
+            from ..device import FootInterface
+
+            self.device = FootInterface.default()
+        return self.device
+
+    def _fit_raw(self, cal, device, F, home) -> None:
+        self.device = device
+
+    def _raw(self, F, home):
+        dev = self._dev()
+        return pose_from_forces(dev, F) - pose_from_forces(dev, home)[0]
+
+    def _params(self) -> dict:
+        return {"device": "FootInterface.default()", "units": ["m", "m", "rad", "rad"]}
+
+    def _load_params(self, d: dict) -> None:
+        pass
