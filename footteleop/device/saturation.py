@@ -28,31 +28,48 @@ from .statics import length_hessians
 _SETS = [list(S) for r in (1, 2, 3) for S in combinations(range(6), r)]
 
 
-def _project_polyhedron(A: np.ndarray, c: np.ndarray, t: np.ndarray, tol: float):
-    """Euclidean projection of t (n, 3) on {z : A z <= c}, A (n, 6, 3): (z, mu (n, 6))."""
+def _try_set(A, c, t, idx, S, tol):
+    """KKT candidate with active set S on rows idx: (ok (k,), z (k, 3), mu (k, |S|))."""
+    AS = A[idx][:, S, :]
+    M = np.einsum("nij,nkj->nik", AS, AS)
+    rhs = np.einsum("nij,nj->ni", AS, t[idx]) - c[idx][:, S]
+    det = np.linalg.det(M)
+    good = np.abs(det) > 1e-12 * np.prod(np.einsum("nii->ni", M), axis=1)
+    M[~good] = np.eye(len(S))
+    m = np.linalg.solve(M, rhs[..., None])[..., 0]
+    z = t[idx] - np.einsum("nij,ni->nj", AS, m)
+    ok = good & np.all(m >= -tol, axis=1)
+    ok &= np.all(np.einsum("nij,nj->ni", A[idx], z) <= c[idx] + tol, axis=1)
+    return ok, z, m
+
+
+def _project_polyhedron(A: np.ndarray, c: np.ndarray, t: np.ndarray, tol: float, guess: np.ndarray):
+    """Euclidean projection of t (n, 3) on {z : A z <= c}, A (n, 6, 3): (z, mu (n, 6)).
+
+    guess (n, 6) bool: active set to try first (warm start); then every set of <= 3 constraints.
+    The KKT point of a strictly convex QP is unique, so the first valid candidate is the answer.
+    """
     n = t.shape[0]
     z, mu = t.copy(), np.zeros((n, A.shape[1]))
     todo = np.any(np.einsum("nij,nj->ni", A, t) > c + tol, axis=1)
-    for S in _SETS:
-        idx = np.flatnonzero(todo)
-        if idx.size == 0:
-            break
-        AS = A[idx][:, S, :]
-        M = np.einsum("nij,nkj->nik", AS, AS)
-        rhs = np.einsum("nij,nj->ni", AS, t[idx]) - c[idx][:, S]
-        det = np.linalg.det(M)
-        good = np.abs(det) > 1e-12 * np.prod(np.einsum("nii->ni", M), axis=1)
-        M[~good] = np.eye(len(S))
-        m = np.linalg.solve(M, rhs[..., None])[..., 0]
-        zz = t[idx] - np.einsum("nij,ni->nj", AS, m)
-        ok = good & np.all(m >= -tol, axis=1)
-        ok &= np.all(np.einsum("nij,nj->ni", A[idx], zz) <= c[idx] + tol, axis=1)
+
+    def accept(idx, S, ok, zz, m):
         rows = idx[ok]
         z[rows] = zz[ok]
         mu[np.ix_(rows, S)] = np.maximum(m[ok], 0.0)
         todo[rows] = False
-    if np.any(todo):  # numerically degenerate vertex: keep the least-violating candidate (rare)
-        z[todo] = t[todo]
+
+    keys = guess @ (1 << np.arange(A.shape[1]))
+    for key in np.unique(keys[todo]):
+        S = [i for i in range(A.shape[1]) if key >> i & 1]
+        if 0 < len(S) <= 3:
+            idx = np.flatnonzero(todo & (keys == key))
+            accept(idx, S, *_try_set(A, c, t, idx, S, tol))
+    for S in _SETS:
+        idx = np.flatnonzero(todo)
+        if idx.size == 0:
+            break
+        accept(idx, S, *_try_set(A, c, t, idx, S, tol))
     return z, mu
 
 
@@ -67,7 +84,7 @@ def project_to_reachable(base, mobile, Lmax, q, w, max_iter: int = 30, tol: floa
     s, lam = q.copy(), np.zeros((q.shape[0], 6))
     rows = np.flatnonzero(np.max(inverse_kinematics(base, mobile, q) - Lmax, axis=1) > 0.0)
     W = np.diag(np.asarray(w, dtype=float))
-    for _ in range(max_iter):
+    for it in range(max_iter):
         if rows.size == 0:
             break
         X, qr = s[rows], q[rows]
@@ -76,7 +93,9 @@ def project_to_reachable(base, mobile, Lmax, q, w, max_iter: int = 30, tol: floa
         B = W + np.einsum("ni,nijk->njk", lam[rows], length_hessians(base, mobile, X))
         Cinv = np.linalg.inv(np.swapaxes(np.linalg.cholesky(B), 1, 2))  # C = chol(B)^T, B = C^T C
         t = -np.einsum("nji,nj->ni", Cinv, (X - qr) @ W)  # -C^-T W (X - q)
-        z, mu = _project_polyhedron(G @ Cinv, -g, t, 1e-14)
+        A = G @ Cinv
+        guess = lam[rows] > 0 if it else np.einsum("nij,nj->ni", A, t) > -g
+        z, mu = _project_polyhedron(A, -g, t, 1e-14, guess)
         d = np.einsum("nij,nj->ni", Cinv, z)
         s[rows], lam[rows] = X + d, mu
         rows = rows[np.max(np.abs(d), axis=1) >= tol]
