@@ -93,9 +93,10 @@ def test_survives_output_flood(server):
         try:
             for _ in range(5):
                 ws.send("not json " * 50)
-        except websocket.WebSocketException:
+        except (websocket.WebSocketException, OSError):
             pass  # the bridge drops the connection after the first bad message
-        ws.close()
+        finally:
+            ws.close()
     assert server.roundtrip(timeout=5)
     assert server.lines_read - before > 2000  # the output was really produced and drained
 
