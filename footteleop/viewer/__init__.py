@@ -2,6 +2,11 @@
 headless-chromium screenshots. See docs/viewer.md."""
 
 from .errors import BrowserError, ViewerError
+from .scene import ARM_COLORS, SceneViewer
+from .screenshot import Screenshot, screenshot
 from .server import MeshcatServer
+from .state import ViewerState
+from .thread import ViewerThread
 
-__all__ = ["BrowserError", "MeshcatServer", "ViewerError"]
+__all__ = ["ARM_COLORS", "BrowserError", "MeshcatServer", "SceneViewer", "Screenshot",
+           "ViewerError", "ViewerState", "ViewerThread", "screenshot"]
