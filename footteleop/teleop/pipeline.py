@@ -1,0 +1,367 @@
+"""``Pipeline``: eight raw forces -> a safe joint command for the foot arm, every control cycle.
+
+One cycle (docs/teleop.md has the equations and units)::
+
+    forces (8,) N --SampleGuard--> valid? --SignalStage (live filter)--> f~ (8,) N
+       f~ --MappingStage (subject model)--> m (4,)        f~ --ModesStage (device)--> iso, excess
+    Command (deadband, deadman, clutch, hybrid law) --> r* (4,), w (4,)
+    TrajectoryStage (Ruckig) --> r (4,), dr, ddr          IKStage (RCM IK) --> q (7,), dq
+
+The first three stages run when a new valid sample arrived; the rest run every cycle (the
+sample is held between arrivals, zero-order). Nothing on this path allocates more than a few
+small temporaries; the viewer reads :meth:`snapshot`, a copy taken under a lock.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..command import Command, SampleGuard, load_command_config
+from ..command.config import CommandConfig
+from ..config import load_toml
+from ..errors import ConfigError, FootTeleopError
+from ..paths import robot_file
+from .stages import IKStage, MappingStage, ModesStage, SignalStage, TrajectoryStage
+
+#: Cycle-time ring for report() in the live loop (the last this-many cycles).
+TIMING_RING = 1 << 16
+
+
+@dataclass
+class CycleOutput:
+    """One cycle's result. The pipeline reuses this object: copy what you keep (or snapshot()).
+
+    t: control time, s. q: (7,) joint command, rad. dq: (7,) this cycle's step, rad.
+    r_target: (4,) command law output; r: (4,) Ruckig-smoothed RCM coordinates
+    (pan, tilt, insertion, roll: rad, rad, m, rad); dr: (4,) their velocity.
+    isometric, rate_mode: (4,) bool. engaged, hold, reason: clutch state ("" = driving).
+    rcm_error, tip_error: m (IK, at this cycle's input q). fault: the rejected sample's reason
+    this cycle, or "". faults: running count by reason (the pipeline's Counter).
+    """
+
+    t: float
+    q: np.ndarray
+    dq: np.ndarray
+    r_target: np.ndarray
+    r: np.ndarray
+    dr: np.ndarray
+    isometric: np.ndarray
+    rate_mode: np.ndarray
+    engaged: bool = False
+    hold: bool = True
+    reason: str = "disengaged"
+    rcm_error: float = 0.0
+    tip_error: float = 0.0
+    fault: str = ""
+    faults: Counter = field(default_factory=Counter)
+
+
+@dataclass
+class PipelineConfig:
+    """robots/teleop.toml [pipeline] (SI)."""
+
+    rate_hz: float = 1000.0
+    filter: str = "one_euro"
+    arm: str = "foot"
+    velocity_interface: bool = False
+
+    @classmethod
+    def load(cls, path="teleop.toml") -> "PipelineConfig":
+        p = robot_file(str(path))
+        t = load_toml(p).get("pipeline", {})
+        c = cls(float(t.get("rate_Hz", 1000.0)), str(t.get("filter", "one_euro")),
+                str(t.get("arm", "foot")), bool(t.get("velocity_interface", False)))
+        if not c.rate_hz > 0:
+            raise ConfigError(f"{p} [pipeline]: rate_Hz must be > 0")
+        return c
+
+
+class Pipeline:
+    """The foot-teleoperation pipeline for one arm of a scene (default: the scene's foot arm).
+
+    model: a fitted subject model (footteleop.mapping). device: FootInterface (default).
+    scene: footteleop.robot Scene (default load_scene()). sample_hz: input sample rate (Hz),
+    for the live filter. config: teleop TOML (robots/teleop.toml). smoother: a ready
+    footteleop.trajectory.Smoother (default: built from the scene's [trajectory] limits).
+    """
+
+    def __init__(self, model, device=None, scene=None, sample_hz: float = 50.0,
+                 config="teleop.toml", command_config: CommandConfig | None = None,
+                 pipeline_config: PipelineConfig | None = None, smoother=None):
+        from ..device import FootInterface
+        from ..ik import RcmIK
+        from ..robot import load_scene
+
+        self.device = FootInterface.default() if device is None else device
+        self.scene = load_scene() if scene is None else scene
+        self.pconfig = PipelineConfig.load(config) if pipeline_config is None else pipeline_config
+        self.dt = 1.0 / self.pconfig.rate_hz
+        self.arm = self.scene.arm(self.pconfig.arm)
+        lim = self.scene.rcm_limits
+        ccfg = load_command_config(config) if command_config is None else command_config
+        ccfg = ccfg.with_limits(lim[:, 0], lim[:, 1])   # never command beyond the robot's [rcm]
+        dcfg = self.device.config
+        self.guard = SampleGuard(max(ccfg.force_min, -dcfg.force_tolerance),
+                                 min(ccfg.force_max, dcfg.max_force))
+        self.signal = SignalStage(self.pconfig.filter, sample_hz)
+        self.mapping = MappingStage(model)
+        self.modes = ModesStage(self.device)
+        self.ik = IKStage(RcmIK(self.arm, self.dt, config=self.scene.ik, rcm_limits=lim),
+                          self.arm.q_home)
+        self.r_home = self.ik.ik.home_rcm()
+        self.command = Command(ccfg, self.device.home_forces, self.r_home, self.mapping.zero_band)
+        tr = self.scene.trajectory
+        self.v_max = np.asarray(tr["v_max"], float)
+        self.a_max = np.asarray(tr["a_max"], float)
+        if smoother is None:
+            from ..trajectory import Smoother
+
+            smoother = Smoother(dofs=4, dt=self.dt, v_max=self.v_max, a_max=self.a_max,
+                                j_max=np.asarray(tr["j_max"], float), initial=self.r_home)
+        self.trajectory = TrajectoryStage(smoother, self.pconfig.velocity_interface)
+        self.q_min, self.q_max = self.arm.q_min, self.arm.q_max
+        self.qd_step = self.arm.v_max * self.dt                 # rad per cycle at v_max
+        self._lock = threading.Lock()
+        self._snap: dict | None = None
+        self.last_stage_error = ""
+        n = len(self.arm.q_home)
+        self.out = CycleOutput(0.0, self.ik.q, self.ik.dq, self.command.out.position,
+                               self.trajectory.position, self.trajectory.velocity,
+                               self.command.out.isometric, self.command.out.rate_mode)
+        self.out.faults = self.guard.faults
+        self._tmp = np.zeros(n, dtype=bool)
+        self._tmp4 = np.zeros(4, dtype=bool)
+        self.reset_stats()
+
+    # ---------------------------------------------------------------- construction helpers
+    @classmethod
+    def from_recording(cls, path, mapping: str | None = None, subject_model=None, scene=None,
+                       **kw) -> "Pipeline":
+        """A pipeline whose subject model is fitted on the recording's single1 block (data set 1)
+        when ``subject_model`` is None. ``mapping``: method name (default DEFAULT_MAPPING)."""
+        from ..mapping import DEFAULT_MAPPING, fit_mapping
+        from ..recording import Recording, read_recording
+
+        rec = path if isinstance(path, Recording) else read_recording(path)
+        device = kw.pop("device", None)
+        if device is None:
+            from ..device import FootInterface
+
+            device = FootInterface.default()
+        if subject_model is None:
+            subject_model = fit_mapping(mapping or DEFAULT_MAPPING, rec, device)
+        p = cls(subject_model, device=device, scene=scene, sample_hz=rec.sample_rate_hz, **kw)
+        p.recording = rec
+        return p
+
+    # ---------------------------------------------------------------- clutch
+    def engage(self) -> bool:
+        """Close the clutch (references re-latch next cycle); False without a fresh stream."""
+        return self.command.engage()
+
+    def disengage(self) -> None:
+        self.command.disengage()
+
+    # ---------------------------------------------------------------- the cycle
+    def step(self, forces, t: float) -> CycleOutput:
+        """One control cycle at time ``t`` (s). ``forces`` (8,) N: the sample that arrived this
+        cycle, or None when none did (the last valid one is held)."""
+        c0 = time.perf_counter()
+        out = self.out
+        cmd = self.command
+        fault = ""
+        if forces is None:
+            co = cmd.step(t)
+        else:
+            reason = self.guard.step(forces, t)
+            if reason is None:
+                try:
+                    f = self.signal.step(forces)
+                    m = self.mapping.step(f)
+                    # modes from the raw reading: a filtered one mixes bottomed and free spring
+                    # states near the boundary and need not be consistent with any pose
+                    iso, excess = self.modes.step(forces)
+                except FootTeleopError as exc:     # a stage refused the sample: hold, count
+                    reason = self._stage_fault(exc)
+            if reason is None:
+                co = cmd.step(t, m, excess, iso, forces)
+            else:
+                fault = reason
+                co = cmd.step(t, fault=True)
+        p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
+        res = self.ik.step(p)
+        # limit bookkeeping (counts of cycles with any violation)
+        q, tmp = self.ik.q, self._tmp
+        np.less(q, self.q_min, out=tmp)
+        jl = tmp.any()
+        np.greater(q, self.q_max, out=tmp)
+        jl = jl or tmp.any()
+        np.abs(self.ik.dq, out=self._dqa)
+        np.greater(self._dqa, self.qd_step, out=tmp)
+        vl = tmp.any()
+        if jl:
+            self.joint_limit_violations += 1
+        if vl:
+            self.velocity_limit_violations += 1
+        with self._lock:
+            out.t = t
+            out.engaged = co.engaged
+            out.hold = co.hold
+            out.reason = co.reason
+            out.rcm_error = res.rcm_error
+            out.tip_error = res.tip_error
+            out.fault = fault
+            self._snap = None
+        self.cycles += 1
+        k = self._ring_pos
+        self._rcm[k] = res.rcm_error
+        self._tip[k] = res.tip_error
+        self._cycle[k] = time.perf_counter() - c0
+        self._ring_pos = (k + 1) % TIMING_RING
+        return out
+
+    def _stage_fault(self, exc: Exception) -> str:
+        """A valid-looking sample a stage could not process (e.g. the device model found no
+        pose for it): counted under the stage's error class, kept for the report."""
+        reason = f"stage:{type(exc).__name__}"
+        self.guard.faults[reason] += 1
+        self.last_stage_error = str(exc)
+        return reason
+
+    # ---------------------------------------------------------------- viewer side
+    def snapshot(self) -> dict:
+        """A copy of the latest cycle for another thread (the viewer); never blocks for long."""
+        with self._lock:
+            o = self.out
+            return {"t": o.t, "q": o.q.copy(), "r": o.r.copy(), "r_target": o.r_target.copy(),
+                    "isometric": o.isometric.copy(), "rate_mode": o.rate_mode.copy(),
+                    "engaged": o.engaged, "hold": o.hold, "reason": o.reason,
+                    "rcm_error": o.rcm_error, "tip_error": o.tip_error,
+                    "faults": dict(o.faults)}
+
+    # ---------------------------------------------------------------- stats
+    def reset_stats(self) -> None:
+        self.cycles = 0
+        self.joint_limit_violations = 0
+        self.velocity_limit_violations = 0
+        self._ring_pos = 0
+        self._rcm = np.zeros(TIMING_RING)
+        self._tip = np.zeros(TIMING_RING)
+        self._cycle = np.zeros(TIMING_RING)
+        self._dqa = np.zeros(len(self.arm.q_home))
+
+    def report(self) -> dict:
+        """Summary of the cycles so far (the last TIMING_RING for the distributions)."""
+        n = min(self.cycles, TIMING_RING)
+        rcm, tip, cyc = self._rcm[:n], self._tip[:n], self._cycle[:n]
+        rejected = sum(v for k, v in self.guard.faults.items() if not k.startswith("stage:"))
+        return summary(n_samples=self.guard.accepted + rejected,
+                       cycles=self.cycles, mapping=self.mapping.name, rcm=rcm, tip=tip,
+                       cycle_s=cyc, jl=self.joint_limit_violations,
+                       vl=self.velocity_limit_violations, faults=self.guard.faults,
+                       holds=self.command.clutch.holds, synthetic=self._synthetic())
+
+    def _synthetic(self) -> bool | None:
+        rec = getattr(self, "recording", None)
+        return None if rec is None else bool(rec.synthetic)
+
+    # ---------------------------------------------------------------- replay
+    def run(self, source, rate_hz: float | None = None, t=None, engage: bool = True,
+            record: bool = True) -> "RunResult":
+        """Replay ``source`` through the loop at ``rate_hz`` (default the pipeline's rate).
+
+        source: a Recording, a recording path, or a forces array (n, 8) N with sample times
+        ``t`` (n,) s (default: one sample per control cycle). Each control cycle at
+        t_k = t_0 + k / rate_hz gets the newest sample with time <= t_k, once (zero-order hold:
+        between samples the cycle runs with ``forces=None``). ``engage``: close the clutch as
+        soon as the stream is there. Returns per-cycle arrays and the report.
+        """
+        from ..recording import Recording, read_recording
+
+        rate = self.pconfig.rate_hz if rate_hz is None else float(rate_hz)
+        if abs(rate - 1.0 / self.dt) > 1e-9 * rate:
+            raise ConfigError(f"run: rate_hz {rate} differs from the pipeline's control rate "
+                              f"{1.0 / self.dt} (set [pipeline] rate_Hz)")
+        if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__"):
+            source = read_recording(source)
+        if isinstance(source, Recording):
+            self.recording = source
+            ts, F = np.asarray(source.t, float), np.asarray(source.forces, float)
+        else:
+            F = np.asarray(source, dtype=float)
+            ts = (np.arange(len(F)) * self.dt) if t is None else np.asarray(t, dtype=float)
+        n_cyc = int(np.floor((ts[-1] - ts[0]) * rate + 1e-9)) + 1
+        tk = ts[0] + np.arange(n_cyc) * self.dt
+        # index of the sample first seen at cycle k (-1: none new)
+        first = np.searchsorted(tk, ts - 1e-12, side="left")
+        arrive = np.full(n_cyc, -1, dtype=np.intp)
+        ok = first < n_cyc
+        arrive[first[ok]] = np.nonzero(ok)[0]          # newest sample wins if several arrive
+        res = RunResult.allocate(n_cyc, len(self.arm.q_home)) if record else None
+        for k in range(n_cyc):
+            i = arrive[k]
+            o = self.step(F[i] if i >= 0 else None, float(tk[k]))
+            if engage and o.reason == "disengaged" and not o.engaged:
+                self.engage()
+            if res is not None:
+                res.record(k, o, i >= 0)
+        if res is not None:
+            res.report = self.report()
+            res.t = tk
+        return res
+
+
+class RunResult:
+    """Per-cycle arrays of a replay: t, q, dq, r_target, r, dr, rcm_error, tip_error (m),
+    hold (bool), reason (str), fresh (bool: a new sample arrived), plus ``report``."""
+
+    @classmethod
+    def allocate(cls, n: int, nq: int) -> "RunResult":
+        r = cls()
+        r.t = np.zeros(n)
+        r.q, r.dq = np.zeros((n, nq)), np.zeros((n, nq))
+        r.r_target, r.r, r.dr = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
+        r.rate_mode = np.zeros((n, 4), bool)
+        r.rcm_error, r.tip_error = np.zeros(n), np.zeros(n)
+        r.hold = np.zeros(n, bool)
+        r.reason = np.empty(n, object)
+        r.fresh = np.zeros(n, bool)
+        r.report = {}
+        return r
+
+    def record(self, k: int, o: CycleOutput, fresh: bool) -> None:
+        self.q[k], self.dq[k] = o.q, o.dq
+        self.r_target[k], self.r[k], self.dr[k] = o.r_target, o.r, o.dr
+        self.rate_mode[k] = o.rate_mode
+        self.rcm_error[k], self.tip_error[k] = o.rcm_error, o.tip_error
+        self.hold[k], self.reason[k], self.fresh[k] = o.hold, o.reason, fresh
+
+
+def _pct(x: np.ndarray, scale: float) -> dict:
+    if len(x) == 0:
+        return {"max": None, "p99": None}
+    return {"max": float(x.max() * scale), "p99": float(np.percentile(x, 99) * scale)}
+
+
+def summary(n_samples, cycles, mapping, rcm, tip, cycle_s, jl, vl, faults, holds, synthetic):
+    """The report dict (units in the key names)."""
+    return {
+        "samples": int(n_samples),
+        "cycles": int(cycles),
+        "mapping": mapping,
+        "synthetic": synthetic,
+        "rcm_error_mm": _pct(rcm, 1e3),
+        "tracking_error_mm": _pct(tip, 1e3),
+        "joint_limit_violations": int(jl),
+        "velocity_limit_violations": int(vl),
+        "faults": {k: int(v) for k, v in faults.items()},
+        "holds": {k: int(v) for k, v in holds.items()},
+        "cycle_us": ({"p50": float(np.percentile(cycle_s, 50) * 1e6),
+                      "p99": float(np.percentile(cycle_s, 99) * 1e6),
+                      "max": float(cycle_s.max() * 1e6)} if len(cycle_s) else {}),
+    }

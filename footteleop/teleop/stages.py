@@ -1,0 +1,209 @@
+"""The pipeline's stages as small classes with ``step()`` and ``batch()`` (docs/teleop.md).
+
+Each wraps one package's object and fixes what the pipeline needs from it; the heavy lifting
+stays in that package. Per-sample stages (signal, mapping, modes) run when a new valid sample
+arrives; per-cycle stages (command, trajectory, IK) run every control cycle.
+
+    SignalStage      raw forces (8,) N -> filtered raw forces (8,) N (live filter)
+    MappingStage     filtered forces (8,) -> m (4,) normalised DOFs (subject model)
+    ModesStage       filtered forces (8,) -> isometric (4,) bool, excess (4,) N, N, N m, N m
+    TrajectoryStage  r target (4,), target velocity (4,), velocity-mode flags -> smoothed r (4,)
+    IKStage          q (7,), smoothed r (4,) -> q, dq, rcm_error, tip_error (m)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ConfigError
+
+
+class SignalStage:
+    """Live filter on the raw readings (the tare happens inside the subject model, whose
+    ``step`` takes raw forces and subtracts its own home, so filter and model stay decoupled).
+
+    ``kind``: "one_euro" (default, low lag; footteleop.signal.OneEuro at the sample rate),
+    "moving_average" (the paper's window 9: 80 ms at 50 Hz) or "none".
+    """
+
+    def __init__(self, kind: str = "one_euro", sample_hz: float = 50.0):
+        from .. import signal as sig
+
+        self.kind = kind
+        if kind == "one_euro":
+            self.filter = sig.OneEuro(sample_hz)
+        elif kind == "moving_average":
+            self.filter = sig.MovingAverage(9)
+        elif kind == "none":
+            self.filter = None
+        else:
+            raise ConfigError(f"pipeline filter {kind!r} unknown: use one_euro, moving_average or none "
+                              "in robots/teleop.toml [pipeline]")
+        self._out = np.zeros(8)
+
+    def reset(self) -> None:
+        if self.filter is not None:
+            self.filter.reset()
+
+    def step(self, forces) -> np.ndarray:
+        if self.filter is None:
+            self._out[:] = forces
+            return self._out
+        return self.filter.step(forces, out=self._out)
+
+    def batch(self, forces) -> np.ndarray:
+        F = np.asarray(forces, dtype=float)
+        return F.copy() if self.filter is None else self.filter.batch(F)
+
+
+class MappingStage:
+    """A subject model (any of footteleop.mapping's: kinematic, ICA, ours) behind one call."""
+
+    def __init__(self, model):
+        self.model = model
+        self.name = getattr(model, "name", type(model).__name__)
+        zb = getattr(model, "zero_band", None)
+        self.zero_band = None if zb is None else np.asarray(zb, dtype=float)
+        self._out = np.zeros(4)
+
+    def step(self, forces) -> np.ndarray:
+        self._out[:] = self.model.step(forces)
+        return self._out
+
+    def batch(self, forces) -> np.ndarray:
+        F = np.asarray(forces, dtype=float)
+        return np.array([self.model.step(f) for f in F]).reshape(len(F), 4)
+
+
+class ModesStage:
+    """Elastic/isometric state per foot DOF from the device model (footteleop.device.modes).
+
+    The device's own formula (``footteleop.device.modes.mode_state``), with two shortcuts that
+    keep the common case cheap on the 1 kHz path:
+
+    * no spring bottomed (``f_i < f_0i + k_i travel - bottom_tolerance`` for i = 1..6): x, y,
+      phi are elastic and their excess is 0, whatever the pose, so the pose is not computed;
+      only the pitch terms (``pitch_excess``, the stop test) are evaluated;
+    * a spring bottomed: the pose for the length Jacobian comes from the closed-form forward
+      kinematics (eq. (5) analogue) without the device's least-squares refinement, then
+      ``mode_state`` runs on it. The refinement moves the pose by micrometres; the Jacobian,
+      hence the excess, changes by far less than the sensor noise (tested against
+      ``device.modes_batch`` on a replay).
+
+    A geometry without a closed form falls back to ``device.modes``.
+    """
+
+    def __init__(self, device):
+        from ..device import kinematics as kin
+        from ..device import pitch
+
+        self.device = device
+        cfg = device.config
+        self._cfg = cfg
+        self._kin, self._pitch = kin, pitch
+        self._bottom = np.asarray(device.bottom_forces, float) - cfg.bottom_tolerance
+        self._levers = cfg.levers
+        self._kp = cfg.k_pitch
+        self._stop = cfg.theta_stop
+        self._tol_m = cfg.bottom_tolerance * min(cfg.levers)
+        self._F = np.zeros((1, 8))
+        self.isometric = np.zeros(4, dtype=bool)
+        self.excess = np.zeros(4)
+
+    def step(self, forces):
+        f = forces
+        iso, ex = self.isometric, self.excess
+        if np.any(f[:6] >= self._bottom) or self.device.layout is None:
+            if self.device.layout is None:
+                ms = self.device.modes(f)
+            else:
+                from ..device.modes import mode_state
+
+                F = self._F
+                F[0] = f
+                L = self.device.lengths_from_forces(F)
+                X = self._kin.forward_closed(self.device.layout, L)
+                P = np.empty((1, 4))
+                P[:, :3] = X
+                P[:, 3] = self._pitch.pitch_angle(f[6], f[7], self._levers, self._kp, self._stop)
+                ms = mode_state(self._cfg, F, P)[0]
+            iso[:] = ms.isometric
+            ex[:] = ms.excess
+            return iso, ex
+        iso[:3] = False
+        ex[:3] = 0.0
+        f7, f8 = float(f[6]), float(f[7])
+        M = f7 * self._levers[0] - f8 * self._levers[1]
+        lim = (self._kp[0] if M > 0 else self._kp[1]) * self._stop
+        aM = abs(M)
+        ex[3] = (1.0 if M > 0 else -1.0 if M < 0 else 0.0) * max(aM - lim, 0.0)
+        iso[3] = aM >= lim - self._tol_m
+        return iso, ex
+
+    def batch(self, forces):
+        F = np.asarray(forces, dtype=float)
+        I, E = np.zeros((len(F), 4), bool), np.zeros((len(F), 4))
+        for k in range(len(F)):
+            I[k], E[k] = self.step(F[k])
+        return I, E
+
+
+class TrajectoryStage:
+    """Ruckig smoothing of the RCM coordinates (footteleop.trajectory.Smoother).
+
+    ``velocity_interface``: pass the command's rate-mode flags to the smoother (Ruckig's
+    velocity interface while a coordinate is in rate control) or always use the position
+    interface with the rate part as target velocity (False; see docs/teleop.md).
+    """
+
+    def __init__(self, smoother, velocity_interface: bool = False):
+        self.smoother = smoother
+        self.velocity_interface = bool(velocity_interface)
+        self._vm = np.zeros(4, dtype=bool)
+        self.position = np.zeros(4)
+        self.velocity = np.zeros(4)
+        self.acceleration = np.zeros(4)
+
+    def step(self, target, target_velocity, rate_mode):
+        if self.velocity_interface:
+            self._vm[:] = rate_mode
+        p, v, a = self.smoother.step(target, target_velocity, self._vm)
+        self.position[:] = p
+        self.velocity[:] = v
+        self.acceleration[:] = a
+        return self.position, self.velocity, self.acceleration
+
+    def batch(self, targets, target_velocities, rate_modes):
+        n = len(targets)
+        P, V, A = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
+        for k in range(n):
+            P[k], V[k], A[k] = self.step(targets[k], target_velocities[k], rate_modes[k])
+        return P, V, A
+
+
+class IKStage:
+    """Differential IK about the trocar (footteleop.ik.RcmIK), holding the joint state q."""
+
+    def __init__(self, ik, q0):
+        self.ik = ik
+        self.q = np.array(q0, dtype=float)
+        self.dq = np.zeros_like(self.q)
+        self.rcm_error = 0.0
+        self.tip_error = 0.0
+
+    def step(self, r):
+        res = self.ik.step(self.q, r)
+        self.q[:] = res.q
+        self.dq[:] = res.dq
+        self.rcm_error = res.rcm_error
+        self.tip_error = res.tip_error
+        return res
+
+    def batch(self, R):
+        n = len(R)
+        Q, dQ = np.zeros((n, len(self.q))), np.zeros((n, len(self.q)))
+        e = np.zeros((n, 2))
+        for k in range(n):
+            res = self.step(R[k])
+            Q[k], dQ[k], e[k] = res.q, res.dq, (res.rcm_error, res.tip_error)
+        return Q, dQ, e
