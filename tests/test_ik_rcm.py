@@ -110,7 +110,7 @@ def test_limits_never_exceeded_under_adversarial_targets(scene, foot):
     assert np.all(np.abs(out.dq) <= vmax * (1 + 1e-12))
     assert out.limited.any()                       # the test did push into the limits
     # even with impossible targets the RCM weight keeps the shaft near the trocar
-    assert np.percentile(out.rcm_error, 99) < 5e-3
+    assert out.rcm_error.max() < 0.5e-3
 
 
 def test_limits_hold_from_a_start_at_the_limit(scene, foot):
@@ -149,19 +149,19 @@ def test_smooth_slowdown_near_singularity(scene, foot):
     q_sing = foot.q_home.copy()
     q_sing[3] = -0.5                               # about 40 x the home condition number
     lam = np.linspace(0.0, 1.0, 1000)
-    scales, speeds, conds = [], [], []
+    scales, speeds, manips = [], [], []
     for l in lam:
         q = foot.q_home + l * (q_sing - foot.q_home)
         M = foot.tool_pose(q)
         target = pin.SE3(M.rotation, M.translation + np.array([0.002, 0.0, 0.0]))
         res = ik.step(q, target)
         scales.append(res.scale)
-        conds.append(res.condition)
+        manips.append(res.manipulability)
         speeds.append(np.abs(res.dq).max())
         assert np.all(np.abs(res.dq) <= foot.v_max * ik.dt * (1 + 1e-12))
-    scales, conds = np.array(scales), np.array(conds)
+    scales, manips = np.array(scales), np.array(manips)
     assert scales[0] == 1.0 and scales[-1] < 0.3    # slowed down near the singularity
     assert np.max(np.abs(np.diff(scales))) < 0.05   # gradually, no jump
-    assert conds[-1] > 10 * conds[0]
+    assert manips[0] == pytest.approx(1.0) and manips[-1] < 0.1
     # bounded: the joint step near the singularity stays of the order of the one at home
     assert max(speeds[-20:]) <= 2.0 * max(speeds[:20]) + 1e-12

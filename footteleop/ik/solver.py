@@ -16,17 +16,16 @@ be reached (joint limits, reach), the solver gives up tip accuracy, not the inci
 Step (W the row weights, e_w = W e, J_w = W T J):
 
     z   = dt (k_post (q_home - q) + k_lim g_lim(q))          posture + joint-limit push (nullspace)
-    A   = J_w J_w^T = V diag(s_i^2) V^T                       (6x6, LAPACK dsyevd)
-    dq  = z + J_w^T V diag(1 / (s_i^2 + mu_i^2)) V^T (e_w - J_w z)
-    mu_i^2 = lam0^2 + lam_s^2 max(0, 1 - s_i^2 / eps^2)     (damping only on small singular values)
+    dq  = z + J_w^T (J_w J_w^T + mu^2 I)^-1 (e_w - J_w z)     (6x6 Cholesky, LAPACK dposv)
 
-Singularities: kappa, the condition number of the arm's tip Jacobian (angular rows times
-``singular_length``; the RCM task itself is singular exactly there, or at zero insertion), scales
-the tip and roll error by a factor that falls linearly from 1 at ``condition_slow * kappa_home`` to
-``min_scale`` at ``condition_stop * kappa_home`` (MoveIt Servo's rule, thresholds relative to home
-because the instrument's lever makes absolute values scene-dependent). It is a function of q, so
-the slow-down is smooth and stateless, and never 0, so the user can back out. Damping ramps in
-only for singular values of J_w below ``singular_threshold``. Limits, in this order, every cycle:
+Singularities: m = sqrt(det(Js Js^T)) / m_home, the manipulability (Yoshikawa) of the arm's tip
+Jacobian Js (angular rows times ``singular_length``) relative to home; the RCM task is singular
+exactly where Js is, or at zero insertion. Below ``manipulability_slow`` the tip and roll error are
+scaled by a factor falling linearly to ``min_scale`` at ``manipulability_stop`` (MoveIt Servo's
+rule, with manipulability in place of its condition number: one 6x6 Cholesky instead of an SVD),
+and the damping grows as mu^2 = lam0^2 + lam_s^2 a^2 with a the same 0..1 ramp (Nakamura's
+variable damping). It is a function of q, so the slow-down is smooth and stateless, and never 0,
+so the user can back out. Limits, in this order, every cycle:
   1. position: joints whose step would cross q_limit -/+ margin are fixed at that bound and the
      task is re-solved with the remaining joints (a small active set, at most nq passes);
   2. velocity: the whole dq is scaled by one factor so |dq_i| <= v_max_i dt (direction kept, so
@@ -50,10 +49,10 @@ from .rcm import RcmFrame
 DEFAULTS = {
     "dt": 1e-3, "velocity_scale": 0.9, "position_margin": math.radians(1.0),
     "rcm_weight": 10.0, "roll_length": 0.10, "damping": 1e-4, "singular_damping": 0.01,
-    "singular_threshold": 0.004, "singular_length": 0.3, "condition_slow": 3.0,
-    "condition_stop": 10.0, "min_scale": 0.1,
+    "singular_length": 0.3, "manipulability_slow": 0.3,
+    "manipulability_stop": 0.05, "min_scale": 0.1,
     "posture_gain": 2.0, "limit_gain": 5.0, "limit_zone": math.radians(10.0),
-    "max_tip_step": 0.002, "max_roll_step": 0.01,
+    "max_tip_step": 0.002, "max_roll_step": 0.01, "min_insertion": 0.01, "shaft_reserve": 0.05,
 }
 
 
@@ -64,7 +63,7 @@ class IKResult(NamedTuple):
     tip_error: float       # m, tip to target tip at the input q
     scale: float           # singularity speed factor in [min_scale, 1]
     limited: bool          # a position or velocity limit shaped this step
-    condition: float       # condition number of the weighted task Jacobian at the input q
+    manipulability: float  # of the arm's tip Jacobian at the input q, relative to q_home
 
 
 class IKRun(NamedTuple):
@@ -74,7 +73,7 @@ class IKRun(NamedTuple):
     tip_error: np.ndarray  # (n,) m
     scale: np.ndarray      # (n,)
     limited: np.ndarray    # (n,) bool
-    condition: np.ndarray  # (n,)
+    manipulability: np.ndarray  # (n,)
 
 
 class RcmIK:
@@ -105,6 +104,8 @@ class RcmIK:
         self.q_min, self.q_max = arm.q_min.copy(), arm.q_max.copy()  # hard (URDF)
         self.v_step = arm.v_max * p["velocity_scale"] * self.dt       # rad per cycle
         self._zone = p["limit_zone"]
+        self._ins_lo = p["min_insertion"]
+        self._ins_hi = arm.shaft_length - p["shaft_reserve"]
         # row weights folded into T: J_w = T J, T updated in place each cycle
         wr, wl = p["rcm_weight"], p["roll_length"]
         T = np.zeros((6, 6))
@@ -115,31 +116,35 @@ class RcmIK:
         self._e = np.zeros(6)
         self._lam0 = p["damping"] ** 2
         self._lams = p["singular_damping"] ** 2
-        self._eps2 = p["singular_threshold"] ** 2
         self._kp = p["posture_gain"] * self.dt
         self._kl_z = p["limit_gain"] * self.dt / self._zone
         self._neg_zone = -self._zone
         L = p["singular_length"]
         self._lscale = np.array([1.0, 1.0, 1.0, L, L, L])[:, None]
-        self.condition_home = self._condition(self.q_home)
-        self._k_slow = p["condition_slow"] * self.condition_home
-        self._k_stop = p["condition_stop"] * self.condition_home
+        self.manip_home = self._manipulability(self.q_home)
+        self._m_slow, self._m_stop = p["manipulability_slow"], p["manipulability_stop"]
         self._s_min = p["min_scale"]
         self._tip_max, self._roll_max = p["max_tip_step"], p["max_roll_step"]
 
-    def _condition(self, q) -> float:
-        """Condition number of the tip Jacobian with angular rows times ``singular_length``."""
+    def _manipulability(self, q) -> float:
+        """sqrt(det(Js Js^T)), Js the tip Jacobian with angular rows times ``singular_length``."""
         pin.computeJointJacobians(self.model, self.data, q)
         J = pin.getFrameJacobian(self.model, self.data, self.frame, pin.LOCAL) * self._lscale
-        s = np.linalg.svd(J, compute_uv=False)
-        return float(s[0] / s[-1])
+        return float(np.sqrt(np.linalg.det(J @ J.T)))
 
     # ---------------------------------------------------------------- targets
     def target(self, r) -> tuple[np.ndarray, np.ndarray]:
-        """(R*, t*) for RCM coordinates r (4,), clamped to ``rcm_limits``."""
+        """(R*, t*) for RCM coordinates r (4,), clamped to ``rcm_limits`` and always to
+        ``min_insertion <= insertion <= shaft_length - shaft_reserve`` (m)."""
         r = np.asarray(r, float)
         if self.rcm_limits is not None:
             r = np.minimum(np.maximum(r, self.rcm_limits[:, 0]), self.rcm_limits[:, 1])
+        ins = float(r[2])
+        if not self._ins_lo <= ins <= self._ins_hi:
+            # physical bound, always: the shaft must stay in the trocar (at zero insertion the RCM
+            # and tip rows coincide and the task is singular; beyond it the RCM is off the shaft)
+            r = r.copy()
+            r[2] = min(max(ins, self._ins_lo), self._ins_hi)
         return self.rcm.rotation_translation(r)
 
     def home_rcm(self) -> np.ndarray:
@@ -156,14 +161,16 @@ class RcmIK:
             Rt, tt = self.target(target)
         return self._step(np.asarray(q, float), Rt, tt)
 
-    def _solve(self, Jw, e, z, out):
-        """out = z + Jw^T (Jw Jw^T + mu^2)^-1 (e - Jw z); returns the condition number of Jw."""
-        s2, V, _ = lapack.dsyevd(Jw @ Jw.T)
-        mu2 = self._lam0 + self._lams * np.maximum(0.0, 1.0 - s2 / self._eps2)
-        y = V.T @ (e - Jw @ z)
-        y /= s2 + mu2
-        np.add(z, Jw.T @ (V @ y), out=out)
-        return math.sqrt(s2[-1] / max(s2[0], 1e-300))
+    @staticmethod
+    def _solve(Jw, e, z, mu2):
+        """z + Jw^T (Jw Jw^T + mu2 I)^-1 (e - Jw z)  (Cholesky, LAPACK dposv)."""
+        A = Jw @ Jw.T
+        A.flat[:: A.shape[0] + 1] += mu2
+        _, x, info = lapack.dposv(A, e - Jw @ z)
+        if info != 0:  # not positive definite in floating point (rank loss after clamping joints)
+            A.flat[:: A.shape[0] + 1] += 1e-9 * (1.0 + A.trace())
+            x = np.linalg.lstsq(A, e - Jw @ z, rcond=None)[0]
+        return z + Jw.T @ x
 
     def _step(self, q, Rt, tt) -> IKResult:
         m, d, f = self.model, self.data, self.frame
@@ -182,12 +189,15 @@ class RcmIK:
 
         # singularity measure: the arm's own tip Jacobian, angular rows times a length
         Js = J * self._lscale
-        s6 = lapack.dsyev(Js @ Js.T, compute_v=0)[0]
-        cond = math.sqrt(s6[-1] / max(s6[0], 1e-300))
-        if cond <= self._k_slow:
-            scale = 1.0
+        c, info = lapack.dpotrf(Js @ Js.T)
+        # sqrt(det(Js Js^T)) relative to home; a failed factorisation means (numerically) singular
+        manip = float(np.prod(c.diagonal())) / self.manip_home if info == 0 else 0.0
+        if manip >= self._m_slow:
+            scale, mu2 = 1.0, self._lam0
         else:
-            scale = 1.0 - min(1.0, (cond - self._k_slow) / (self._k_stop - self._k_slow)) * (1.0 - self._s_min)
+            a = min(1.0, (self._m_slow - manip) / (self._m_slow - self._m_stop))
+            scale = 1.0 - a * (1.0 - self._s_min)
+            mu2 = self._lam0 + self._lams * a * a
 
         T, wr = self._T, self._wr
         T[0, 4], T[0, 5] = wr * wz, -wr * wy
@@ -206,14 +216,13 @@ class RcmIK:
         if (pl > self._neg_zone).any() or (ph < self._zone).any():
             z += self._kl_z * (np.maximum(0.0, pl + self._zone) - np.maximum(0.0, self._zone - ph))
 
-        dq = np.empty(self.nq)
-        self._solve(Jw, e, z, dq)
+        dq = self._solve(Jw, e, z, mu2)
 
         # 1. position limits: fix violators at their bound, re-solve with the others
         limited = False
         if (dq > ph).any() or (dq < pl).any():
             limited = True
-            dq = self._active_set(Jw, e, z, dq, pl, ph)
+            dq = self._active_set(Jw, e, z, dq, pl, ph, mu2)
         # 2. velocity limits: one common factor keeps the task direction
         ratio = (np.abs(dq) / vs).max()
         if ratio > 1.0:
@@ -222,9 +231,9 @@ class RcmIK:
         # 3. guarantee: the box of both limits (a no-op unless q started outside the soft box)
         hi = np.maximum(np.minimum(ph, vs), -vs)
         np.minimum(np.maximum(dq, np.minimum(np.maximum(pl, -vs), hi), out=dq), hi, out=dq)
-        return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, cond)
+        return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, manip)
 
-    def _active_set(self, Jw, e, z, dq, pl, ph):
+    def _active_set(self, Jw, e, z, dq, pl, ph, mu2):
         fixed = np.zeros(self.nq, bool)
         out = dq.copy()
         for _ in range(self.nq):
@@ -238,10 +247,7 @@ class RcmIK:
             free = ~fixed
             if not free.any():
                 break
-            Jf = Jw[:, free]
-            x = np.empty(int(free.sum()))
-            self._solve(Jf, e - Jw[:, fixed] @ out[fixed], z[free], x)
-            out[free] = x
+            out[free] = self._solve(Jw[:, free], e - Jw[:, fixed] @ out[fixed], z[free], mu2)
         return out
 
     # ------------------------------------------------------------------ batch
@@ -257,5 +263,5 @@ class RcmIK:
             q = res.q
             Q[i], DQ[i] = res.q, res.dq
             er[i], et[i], sc[i], lim[i], cd[i] = (res.rcm_error, res.tip_error, res.scale,
-                                                  res.limited, res.condition)
+                                                  res.limited, res.manipulability)
         return IKRun(Q, DQ, er, et, sc, lim, cd)
