@@ -32,9 +32,10 @@ class Population:
     paper's foot-path errors (section V-C).
     """
 
-    coupling: float = 0.22
+    coupling: float = 0.19
     col: tuple = (1.0, 0.55, 1.6, 1.0)          # intended x, y, phi, theta
     skill_sd: float = 0.35
+    coupling_max: float = 0.6                    # no subject couples more than this
     even_frac: float = 0.25                      # sd of the sign-independent part / coupling
     reach_mean: float = 1.0
     reach_sd: float = 0.08
@@ -47,8 +48,8 @@ class Population:
     duration_cv: float = 0.1
     trial_gain_sd: float = 0.06
     trial_coupling_sd: float = 0.04
-    session_shift_sd: float = 0.05
-    diag_balance_sd: float = 0.35
+    session_shift_sd: float = 0.10
+    diag_balance_sd: float = 0.6
     diag_balance_trial_sd: float = 0.12
     motor_noise: tuple = (0.02, 0.05)
     tremor_amp: tuple = (0.003, 0.01)
@@ -70,7 +71,8 @@ def draw_params(seed: int, pop: Population | None = None, subject: str | None = 
     u = lambda lohi: float(rng.uniform(*lohi))
     skill = float(np.exp(pop.skill_sd * rng.standard_normal()))
     sd = pop.coupling * np.asarray(pop.col, float)[None, :] * skill
-    M = np.eye(4) + sd * rng.standard_normal((4, 4)) * (1.0 - np.eye(4))
+    off = np.clip(sd * rng.standard_normal((4, 4)), -pop.coupling_max, pop.coupling_max)
+    M = np.eye(4) + off * (1.0 - np.eye(4))
     reach = pop.reach_mean + pop.reach_sd * rng.standard_normal((2, 4))
     iso = rng.random((2, 4)) < pop.iso_prob
     reach = np.where(iso, rng.uniform(*pop.iso_reach, (2, 4)), np.clip(reach, 0.75, 1.1))
