@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import FootTeleopError
+from .errors import DirectionError  # noqa: F401  (re-exported)
 
 #: DOF order of every (.., 4) array in the project.
 DOF_NAMES = ("x", "y", "phi", "theta")
@@ -37,13 +37,6 @@ HOME = "home"
 
 #: Every valid code, HOME included.
 ALL_CODES = SINGLE + DIAGONAL + (HOME,)
-
-
-class DirectionError(FootTeleopError, ValueError):
-    """A direction code, DOF name or block name that the protocol does not define.
-
-    Local to this module until the lead moves it into footteleop/errors.py.
-    """
 
 
 # Elementary codes -> (DOF index, sign). Diagonal codes are concatenations of two of them.

@@ -36,3 +36,23 @@ class InputError(FootTeleopError):
 
 class RobotError(FootTeleopError):
     """A robot or scene description could not be loaded or is inconsistent."""
+
+
+class SignalError(ForceError):
+    """Signal conditioning cannot proceed: wrong shapes, no rest window, constant channel."""
+
+
+class MetricError(FootTeleopError, ValueError):
+    """A metric got inputs it cannot score (shape, too few samples, unknown code)."""
+
+
+class DirectionError(FootTeleopError, ValueError):
+    """A direction code, DOF name or block name that the protocol does not define."""
+
+
+class ViewerError(FootTeleopError):
+    """The meshcat server could not be started, reached or stopped."""
+
+
+class BrowserError(ViewerError):
+    """Headless chromium is absent, failed to start, or timed out rendering a page."""

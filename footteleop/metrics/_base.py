@@ -1,10 +1,3 @@
-"""Shared error class of footteleop.metrics."""
+"""Shared error class of footteleop.metrics (defined in footteleop.errors)."""
 
-from ..errors import FootTeleopError
-
-
-class MetricError(FootTeleopError, ValueError):
-    """A metric got inputs it cannot score (shape, too few samples, unknown code).
-
-    Local to footteleop.metrics until the lead moves it to footteleop/errors.py.
-    """
+from ..errors import MetricError  # noqa: F401  (re-exported)

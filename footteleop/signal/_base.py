@@ -11,14 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ForceError
-
-
-class SignalError(ForceError):
-    """Signal conditioning cannot proceed: wrong shapes, no rest window, constant channel.
-
-    Subclass of ForceError (local to footteleop.signal until the lead moves it to errors.py).
-    """
+from ..errors import SignalError  # noqa: F401  (re-exported)
 
 
 def as_sample(sample, channels: int | None, where: str) -> np.ndarray:
