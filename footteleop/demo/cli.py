@@ -1,0 +1,142 @@
+"""Command line of ``python demos/third_hand.py`` (the script only calls :func:`main`).
+
+Bad input (recording, mapping, subject model, hand source, flags) ends with one line
+``third_hand: error: ...`` on stderr and exit code 2; Ctrl-C with ``third_hand: interrupted``
+and exit code 130. The meshcat server and the viewer thread are stopped in ``finally`` either
+way (the server's own atexit/SIGTERM handlers are the second line of defence), and
+``screenshot`` kills its chromium process group whatever happens.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from ..errors import ConfigError, FootTeleopError
+
+PROG = "third_hand"
+EXIT_INTERRUPTED = 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG,
+        description="Third-hand demo: a recorded foot drives the third arm through the full "
+                    "pipeline while two hand-controlled arms suture, shown in Meshcat.")
+    p.add_argument("--replay", default="subject09.csv", metavar="CSV",
+                   help="recording to replay: a path, or a bare name of the shipped synthetic "
+                        "cohort (default: subject09.csv)")
+    p.add_argument("--speed", type=float, default=1.0, metavar="S",
+                   help="replay speed: 1 = real time (default), 0 = as fast as possible")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="replay only the first S seconds of the recording")
+    p.add_argument("--no-viewer", action="store_true", help="run without the Meshcat viewer")
+    p.add_argument("--report", metavar="PATH", help="write a JSON summary to PATH")
+    p.add_argument("--mapping", default=None, metavar="NAME",
+                   help="subject-model method fitted on the recording's single1 block "
+                        "(kinematic, ica, ridge; default: ridge = ours)")
+    p.add_argument("--subject-model", default=None, metavar="PATH",
+                   help="use a saved subject model (JSON) instead of fitting one")
+    p.add_argument("--hands", default="scripted", metavar="SPEC",
+                   help="hand-arm pose source: scripted (default), csv:PATH, "
+                        "udp://127.0.0.1:PORT")
+    p.add_argument("--screenshot", metavar="PATH",
+                   help="after the replay, render the viewer in headless chromium, write a "
+                        "PNG to PATH and exit")
+    p.add_argument("--viewer-rate", type=float, default=30.0, metavar="HZ",
+                   help="viewer drawing rate, <= 60 Hz (default 30)")
+    return p
+
+
+def _error(msg: str) -> int:
+    print(f"{PROG}: error: {msg}", file=sys.stderr, flush=True)
+    return 2
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    from ..viewer.thread import MAX_RATE_HZ
+
+    demo = server = vt = None
+    try:
+        if args.screenshot and args.no_viewer:
+            raise ConfigError("--screenshot needs the viewer: drop --no-viewer")
+        if not 0 < args.viewer_rate <= MAX_RATE_HZ:
+            raise ConfigError(f"--viewer-rate {args.viewer_rate:g}: must be in (0, 60] Hz")
+        from .third_hand import DemoOptions, ThirdHand
+
+        opts = DemoOptions(recording=args.replay, speed=args.speed, duration=args.duration,
+                           mapping=args.mapping, subject_model=args.subject_model,
+                           hands=args.hands)
+        demo = ThirdHand(opts)
+        publish = None
+        if not args.no_viewer:
+            from ..viewer import MeshcatServer, SceneViewer, ViewerThread
+
+            server = MeshcatServer().start()
+            sv = SceneViewer(demo.scene, server.visualizer())
+            print(f"{PROG}: viewer at {server.web_url}", flush=True)
+            vt = ViewerThread(sv, rate_hz=args.viewer_rate).start()
+            publish = vt.publish
+        rec = demo.replay
+        print(f"{PROG}: replaying {demo.path.name} ({rec.t[-1] - rec.t[0]:.1f} s"
+              f"{', synthetic' if demo.recording.synthetic else ''}) at speed {opts.speed:g}, "
+              f"mapping {demo.pipeline.mapping.name}, hands {opts.hands}", flush=True)
+        report = demo.run(publish=publish)
+        if vt is not None:
+            _wait_drawn(vt, demo.final_t)
+            report["viewer"] = {"url": server.web_url, "published": vt.published,
+                                "drawn": vt.drawn, "errors": vt.errors,
+                                "rate_hz": args.viewer_rate,
+                                "camera_position": [float(v) for v in sv.camera_position],
+                                "camera_target": [float(v) for v in sv.target],
+                                "camera_fov_deg": float(sv.camera_fov)}
+        if args.screenshot and not report["interrupted"]:
+            from ..viewer import screenshot
+
+            shot = screenshot(server.web_url, args.screenshot, timeout=90)
+            report["screenshot"] = {"path": str(shot.path), "seconds": shot.seconds,
+                                    "meshes": shot.meshes}
+            print(f"{PROG}: screenshot {shot.path} ({shot.meshes} meshes, "
+                  f"{shot.seconds:.1f} s)", flush=True)
+        if args.report:
+            from .report import write_report
+
+            write_report(args.report, report)
+        _summary(report)
+        if report["interrupted"]:
+            print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
+            return EXIT_INTERRUPTED
+        return 0
+    except FootTeleopError as exc:
+        return _error(str(exc))
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
+    finally:
+        if vt is not None:
+            vt.stop()
+        if server is not None:
+            server.stop()
+        if demo is not None:
+            demo.close()
+
+
+def _wait_drawn(vt, t_final: float, timeout: float = 5.0) -> None:
+    """Until the viewer has drawn the final snapshot (or failed, or ``timeout`` s)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        last = vt.last_drawn
+        if last is not None and last.t == t_final:
+            return
+        time.sleep(0.02)
+
+
+def _summary(r: dict) -> None:
+    c, e, k = r["cycle_us"], r["rcm_error_mm"], r["tracking_error_mm"]
+    print(f"{PROG}: {r['cycles']} cycles ({r['samples']} samples) in {r['wall_s']:.1f} s; "
+          f"cycle p50 {c['p50']:.0f} us, p99 {c['p99']:.0f} us; "
+          f"RCM max {e['max']:.4f} mm; tracking p99 {k['p99']:.4f} mm; "
+          f"joint-limit violations {r['joint_limit_violations']}"
+          + ("  [synthetic data]" if r["synthetic"] else ""), flush=True)

@@ -1,0 +1,60 @@
+"""``HandArm``: one hand-controlled instrument arm, its own smoother and RCM IK.
+
+Each control cycle (period dt, the foot pipeline's rate)::
+
+    r*  = r_home + offset(t)                 offset from the hand source (footteleop.hands)
+    r   = Smoother.step(r*)                  Ruckig, the scene's [trajectory] limits
+    q   = RcmIK.step(q, r).q                 damped least squares about the arm's trocar
+
+with r = (pan, tilt, insertion, roll) in (rad, rad, m, rad) and r_home = RcmIK.home_rcm() =
+(0, 0, home_insertion, 0): the same coordinates and the same two stages the foot arm's
+pipeline uses after its command law (docs/teleop-ik.md), so the three arms are driven alike.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class HandArm:
+    """Track ``r_home + offset`` on ``arm`` (footteleop.robot.Arm) of ``scene`` at period ``dt`` s.
+
+    After :meth:`step`: ``q`` (7,) rad, ``r`` (4,) smoothed RCM target, ``rcm_error`` and
+    ``tip_error`` (m, of the input q against this cycle's target, as RcmIK reports them).
+    """
+
+    def __init__(self, arm, scene, dt: float):
+        from ..ik import RcmIK
+        from ..trajectory.smoother import smoother_from_config
+
+        self.arm = arm
+        self.name = arm.name
+        self.dt = float(dt)
+        self.ik = RcmIK(arm, self.dt, config=scene.ik, rcm_limits=scene.rcm_limits)
+        self.r_home = self.ik.home_rcm()
+        self.smoother = smoother_from_config({**scene.trajectory, "dt": self.dt},
+                                             position=self.r_home)
+        self.q = np.array(arm.q_home, dtype=float)
+        self.r = self.r_home.copy()
+        self._target = self.r_home.copy()
+        self.rcm_error = 0.0
+        self.tip_error = 0.0
+
+    def step(self, offset) -> np.ndarray:
+        """One cycle toward ``r_home + offset`` (4,); returns q (the arm's own array)."""
+        np.add(self.r_home, offset, out=self._target)
+        # a non-finite target makes the smoother hold its last output (it counts the cycle)
+        p, _, _ = self.smoother.step(self._target)
+        self.r[:] = p
+        res = self.ik.step(self.q, p)
+        self.q[:] = res.q
+        self.rcm_error = res.rcm_error
+        self.tip_error = res.tip_error
+        return self.q
+
+    def batch(self, offsets) -> np.ndarray:
+        """``step`` over rows (n, 4) of offsets -> q (n, 7); identical to the loop."""
+        out = np.empty((len(offsets), len(self.q)))
+        for k, off in enumerate(np.asarray(offsets, dtype=float)):
+            out[k] = self.step(off)
+        return out

@@ -1,0 +1,81 @@
+"""Per-arm statistics of a demo run and the JSON report (units in the key names).
+
+Top-level ``rcm_error_mm``, ``tracking_error_mm`` and ``joint_limit_violations`` are the worst
+over all arms (max of the per-arm max and p99, sum of the counts); ``per_arm`` has each arm's own.
+RCM error: distance from the trocar to the shaft line; tracking error: tip to the cycle's
+(smoothed) target tip; both as RcmIK reports them, at the cycle's input q (m, reported in mm).
+A joint-limit violation is a cycle whose commanded q leaves the URDF box [q_min, q_max].
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+def percentiles(x: np.ndarray, scale: float = 1.0) -> dict:
+    """{"max", "p99"} of x times ``scale`` (None for no data)."""
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return {"max": None, "p99": None}
+    return {"max": float(x.max() * scale), "p99": float(np.percentile(x, 99) * scale)}
+
+
+def timing(x_s: np.ndarray) -> dict:
+    """{"p50", "p99", "max"} of durations x (s), in microseconds."""
+    x = np.asarray(x_s, dtype=float)
+    if x.size == 0:
+        return {"p50": None, "p99": None, "max": None}
+    return {"p50": float(np.percentile(x, 50) * 1e6), "p99": float(np.percentile(x, 99) * 1e6),
+            "max": float(x.max() * 1e6)}
+
+
+class ArmStats:
+    """Per-cycle errors (m), step time (s) and joint-limit checks for one arm, preallocated."""
+
+    def __init__(self, arm, n: int):
+        self.name, self.role = arm.name, arm.role
+        self.q_min, self.q_max = np.asarray(arm.q_min, float), np.asarray(arm.q_max, float)
+        self.rcm = np.zeros(n)
+        self.tip = np.zeros(n)
+        self.step_s = np.zeros(n)
+        self.violations = 0
+        self.n = 0
+        self.q_last = np.asarray(arm.q_home, float).copy()
+
+    def record(self, k: int, rcm_error: float, tip_error: float, q: np.ndarray, step_s: float):
+        self.rcm[k], self.tip[k], self.step_s[k] = rcm_error, tip_error, step_s
+        if (q < self.q_min).any() or (q > self.q_max).any():
+            self.violations += 1
+        self.q_last[:] = q
+        self.n = k + 1
+
+    def summary(self) -> dict:
+        n = self.n
+        return {
+            "role": self.role,
+            "rcm_error_mm": percentiles(self.rcm[:n], 1e3),
+            "tracking_error_mm": percentiles(self.tip[:n], 1e3),
+            "joint_limit_violations": int(self.violations),
+            "step_us": timing(self.step_s[:n]),
+            "final_q": [float(v) for v in self.q_last],
+        }
+
+
+def worst(per_arm: dict, key: str) -> dict:
+    """Max over arms of each statistic in ``per_arm[arm][key]``."""
+    vals = [a[key] for a in per_arm.values() if a[key]["max"] is not None]
+    if not vals:
+        return {"max": None, "p99": None}
+    return {s: max(v[s] for v in vals) for s in ("max", "p99")}
+
+
+def write_report(path: str | os.PathLike, report: dict) -> Path:
+    """Write the report as JSON (parent folders created)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2, sort_keys=False) + "\n")
+    return path

@@ -1,0 +1,289 @@
+"""The third-hand demo's scene loop: the foot pipeline and two hand arms, one control clock.
+
+Every control cycle k (t_k = t_0 + k dt, dt = 1 / the pipeline's rate, robots/teleop.toml)::
+
+    foot   Pipeline.step(sample arriving at t_k or None, t_k)   recorded forces -> q_foot
+    hands  offsets = HandSource.poses(t_k - t_0)                 scripted / CSV / UDP
+           HandArm.step(offsets[arm]) for "left", "right"        Smoother + RcmIK -> q_arm
+    viewer publish(ViewerState) at most ``publish_hz`` (wall clock); never a meshcat call here
+
+Samples arrive as in ``Pipeline.run``: cycle k gets the newest sample with time <= t_k, once
+(zero-order hold between samples). ``speed`` S > 0 paces the loop on the wall clock, cycle k
+due at k dt / S (it sleeps when more than ``slack`` s ahead, so it runs in short bursts; the
+lag behind schedule is reported); S = 0 runs as fast as possible. Timing, errors and limit
+checks are recorded per arm for the report (footteleop.demo.report).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import ConfigError, FootTeleopError, InputError, ModelError, RecordingError
+from .hand_arm import HandArm
+from .report import ArmStats, timing, worst
+
+
+@dataclass
+class DemoOptions:
+    """What the command line sets (see demos/third_hand.py --help); SI units."""
+
+    recording: str = "subject09.csv"
+    speed: float = 1.0               # 1 = real time, 0 = as fast as possible
+    duration: float | None = None    # s of the recording to replay (None: all of it)
+    mapping: str | None = None       # method name (None: DEFAULT_MAPPING)
+    subject_model: str | None = None  # a saved model (JSON) instead of fitting on single1
+    hands: str = "scripted"          # footteleop.hands.open_hands spec
+
+    def check(self) -> None:
+        if not (math.isfinite(self.speed) and self.speed >= 0):
+            raise ConfigError(f"--speed {self.speed:g}: must be >= 0 (1 = real time, 0 = as fast "
+                              "as possible)")
+        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
+            raise ConfigError(f"--duration {self.duration:g}: must be > 0 s")
+
+
+def _wrap_fit_error(exc: Exception, rec, method: str) -> FootTeleopError:
+    return ModelError(f"{rec.name}: fitting the {method!r} subject model on its single1 block "
+                      f"failed ({type(exc).__name__}: {exc}); is it a full protocol recording?")
+
+
+class ThirdHand:
+    """Build everything the demo needs; raise one-line FootTeleopErrors for bad input.
+
+    Loads (in this order, so a bad argument fails fast and before any server starts): the
+    mapping name, the recording, the subject model (fitted on the recording's single1 block,
+    data set 1, or ``subject_model``), the scene, the pipeline, the hand source.
+    """
+
+    def __init__(self, opts: DemoOptions, scene=None):
+        from ..mapping import DEFAULT_MAPPING, load_model, resolve_name
+        from ..paths import resolve_recording
+        from ..recording import read_recording
+
+        opts.check()
+        self.opts = opts
+        method = resolve_name(opts.mapping) if opts.mapping is not None else None
+        self.path = resolve_recording(opts.recording)
+        rec = read_recording(self.path)
+        if len(rec) < 2:
+            raise RecordingError(f"{self.path}: needs at least 2 samples to replay")
+        self.recording = rec
+        model = None
+        if opts.subject_model is not None:
+            model = load_model(opts.subject_model)
+            if method is not None and method != model.name:
+                raise ModelError(f"--mapping {opts.mapping} conflicts with --subject-model "
+                                 f"{opts.subject_model} (a {model.name!r} model); give one of them")
+        from ..device import FootInterface
+        from ..robot import load_scene
+
+        self.device = FootInterface.default()
+        self.scene = load_scene() if scene is None else scene
+        method = method or DEFAULT_MAPPING
+        if model is None:
+            from ..mapping import fit_mapping
+
+            try:
+                model = fit_mapping(method, rec, self.device)
+            except FootTeleopError:
+                raise
+            except (ValueError, IndexError, KeyError, np.linalg.LinAlgError) as exc:
+                raise _wrap_fit_error(exc, rec, method) from None
+        self.model_source = opts.subject_model or "fitted on single1"
+        self._check_model(model, rec)
+        self.pipeline = self._pipeline(model)
+        self.dt = self.pipeline.dt
+        self.replay = self._cut(rec, opts.duration)
+        self.pedal = self._pedal_poses(self.replay.forces)
+        from ..hands import open_hands
+
+        self.hands = open_hands(opts.hands)  # last: it may bind a socket
+        try:
+            self.hand_arms = [HandArm(self.scene.arm(a), self.scene, self.dt)
+                              for a in self.hands.arms]
+        except FootTeleopError:
+            self.hands.close()
+            raise
+        self.foot = self.pipeline.arm
+        self._fk = self.foot.model.createData()   # the loop's own: nobody else uses it
+        self.arms = [a.name for a in self.scene.arms
+                     if a.name == self.foot.name or a.name in self.hands.arms]
+
+    # ------------------------------------------------------------------ construction
+    def _pipeline(self, model):
+        from ..ik import RcmIK
+        from ..teleop import Pipeline, PipelineConfig
+        from ..trajectory.smoother import smoother_from_config
+
+        pcfg = PipelineConfig.load()
+        dt = 1.0 / pcfg.rate_hz
+        # Work-around: Pipeline's default smoother passes Smoother(initial=...), which the
+        # trajectory package does not take (it is ``position=``); build the same smoother here.
+        arm = self.scene.arm(pcfg.arm)
+        r_home = RcmIK(arm, dt, config=self.scene.ik, rcm_limits=self.scene.rcm_limits).home_rcm()
+        smoother = smoother_from_config({**self.scene.trajectory, "dt": dt}, position=r_home)
+        return Pipeline.from_recording(self.recording, subject_model=model, scene=self.scene,
+                                       device=self.device, pipeline_config=pcfg,
+                                       smoother=smoother)
+
+    @staticmethod
+    def _check_model(model, rec) -> None:
+        """A loaded model must turn this recording's readings into finite DOFs."""
+        F = rec.forces[: min(len(rec), 500)]
+        try:
+            D = np.asarray(model.transform(F), dtype=float)
+        except FootTeleopError:
+            raise
+        except (ValueError, TypeError, IndexError) as exc:
+            raise ModelError(f"subject model {getattr(model, 'name', '?')!r} cannot map "
+                             f"{rec.name} ({type(exc).__name__}: {exc})") from None
+        if D.shape != (len(F), 4) or not np.all(np.isfinite(D)):
+            raise ModelError(f"subject model {getattr(model, 'name', '?')!r} gives non-finite or "
+                             f"misshaped DOFs on {rec.name}; refit it with 'footteleop calibrate'")
+
+    @staticmethod
+    def _cut(rec, duration):
+        if duration is None:
+            return rec
+        return rec.subset(rec.t <= rec.t[0] + duration + 1e-9)
+
+    def _pedal_poses(self, F: np.ndarray) -> np.ndarray:
+        """Foot pose (x, y, phi, theta) per recorded sample (device.pose_from_forces), computed
+        before the loop; a sample with no pose holds the previous one."""
+        try:
+            return self.device.pose_from_forces_batch(F)
+        except FootTeleopError:
+            out = np.zeros((len(F), 4))
+            for k, f in enumerate(F):
+                try:
+                    out[k] = self.device.pose_from_forces(f)
+                except FootTeleopError:
+                    out[k] = out[k - 1] if k else 0.0
+            return out
+
+    def close(self) -> None:
+        self.hands.close()
+
+    # ------------------------------------------------------------------ the loop
+    def viewer_state(self, k_sample: int):
+        """The snapshot for the viewer: every arm's q, pedal pose, foot tip overlays, HUD."""
+        from ..viewer import ViewerState
+
+        o = self.pipeline.out
+        _, t_cmd = self.pipeline.ik.ik.target(o.r)    # the tip the IK is asked for
+        pin.framesForwardKinematics(self.foot.model, self._fk, o.q)
+        q = {self.foot.name: o.q}
+        for h in self.hand_arms:
+            q[h.name] = h.q
+        return ViewerState(q=q, pedal=self.pedal[max(k_sample, 0)], tip_commanded=t_cmd,
+                           tip_actual=self._fk.oMf[self.foot.tool_frame].translation,
+                           modes=o.isometric, clutch=bool(o.hold), t=o.t)
+
+    def run(self, publish=None, publish_hz: float = 60.0, slack: float = 0.002) -> dict:
+        """Replay the recording (cut to ``duration``); returns the report dict.
+
+        publish: called with a ViewerState at most ``publish_hz`` times per wall second (e.g.
+        ``ViewerThread.publish``). Ctrl-C (KeyboardInterrupt) ends the replay early; the report
+        then covers the cycles run and says ``"interrupted": true``.
+        """
+        pipe, rec = self.pipeline, self.replay
+        ts, F = np.asarray(rec.t, float), np.asarray(rec.forces, float)
+        dt, speed = self.dt, float(self.opts.speed)
+        n_cyc = int(np.floor((ts[-1] - ts[0]) / dt + 1e-9)) + 1
+        tk = ts[0] + np.arange(n_cyc) * dt
+        first = np.searchsorted(tk, ts - 1e-12, side="left")
+        arrive = np.full(n_cyc, -1, dtype=np.intp)
+        ok = first < n_cyc
+        arrive[first[ok]] = np.nonzero(ok)[0]          # newest sample wins if several arrive
+        stats = {a.name: ArmStats(a, n_cyc) for a in [self.foot] + [h.arm for h in self.hand_arms]}
+        foot = stats[self.foot.name]
+        hands = [(h, stats[h.name], np.zeros(4)) for h in self.hand_arms]
+        cycle = np.zeros(n_cyc)
+        period = 1.0 / publish_hz
+        last_pub = -math.inf
+        samples, last_i, lag_max, k_done = 0, -1, 0.0, 0
+        interrupted = False
+        perf, sleep = time.perf_counter, time.sleep
+        wall0 = perf()
+        try:
+            for k in range(n_cyc):
+                c0 = perf()
+                t = float(tk[k])
+                i = arrive[k]
+                if i >= 0:
+                    samples += 1
+                    last_i = i
+                o = pipe.step(F[i] if i >= 0 else None, t)
+                if o.reason == "disengaged" and not o.engaged:
+                    pipe.engage()                      # as Pipeline.run(engage=True)
+                c1 = perf()
+                foot.record(k, o.rcm_error, o.tip_error, o.q, c1 - c0)
+                poses = self.hands.poses(t - ts[0])
+                for h, st, zero in hands:
+                    a = perf()
+                    q = h.step(poses.get(h.name, zero))
+                    st.record(k, h.rcm_error, h.tip_error, q, perf() - a)
+                if publish is not None:
+                    now = perf()
+                    if now - last_pub >= period:
+                        publish(self.viewer_state(last_i))
+                        last_pub = now
+                end = perf()
+                cycle[k] = end - c0
+                k_done = k + 1
+                if speed > 0.0:
+                    due = wall0 + (k + 1) * dt / speed
+                    ahead = due - end
+                    if ahead > slack:
+                        sleep(ahead)
+                    elif -ahead > lag_max:
+                        lag_max = -ahead
+        except KeyboardInterrupt:
+            interrupted = True
+        wall = perf() - wall0
+        if publish is not None and k_done:
+            publish(self.viewer_state(last_i))         # the final state, whatever the rate
+        self.final_t = float(tk[k_done - 1]) if k_done else float(ts[0])
+        return self.report(stats, cycle[:k_done], samples, k_done, wall, lag_max, interrupted)
+
+    # ------------------------------------------------------------------ report
+    def report(self, stats, cycle, samples, cycles, wall, lag_max, interrupted) -> dict:
+        pipe, rec = self.pipeline, self.recording
+        per_arm = {name: st.summary() for name, st in stats.items()}
+        pr = pipe.report()
+        per_arm[self.foot.name]["pipeline"] = {
+            "joint_limit_violations": pr["joint_limit_violations"],
+            "velocity_limit_violations": pr["velocity_limit_violations"],
+            "faults": pr["faults"], "holds": pr["holds"],
+        }
+        for h in self.hand_arms:
+            per_arm[h.name]["smoother_errors"] = int(h.smoother.errors)
+        return {
+            "demo": "third_hand",
+            "recording": str(self.path),
+            "subject": rec.subject,
+            "synthetic": bool(rec.synthetic),
+            "arms": list(self.arms),
+            "foot_arm": self.foot.name,
+            "samples": int(samples),
+            "cycles": int(cycles),
+            "control_rate_hz": float(1.0 / self.dt),
+            "replayed_s": float(cycles * self.dt),
+            "mapping": pipe.mapping.name,
+            "subject_model": self.model_source,
+            "hands": self.opts.hands,
+            "speed": float(self.opts.speed),
+            "rcm_error_mm": worst(per_arm, "rcm_error_mm"),
+            "tracking_error_mm": worst(per_arm, "tracking_error_mm"),
+            "joint_limit_violations": int(sum(a["joint_limit_violations"] for a in per_arm.values())),
+            "cycle_us": timing(cycle),
+            "wall_s": float(wall),
+            "max_lag_ms": float(lag_max * 1e3) if self.opts.speed > 0 else None,
+            "interrupted": bool(interrupted),
+            "per_arm": per_arm,
+        }
