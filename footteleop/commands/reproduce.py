@@ -82,7 +82,7 @@ def run(args) -> int:
     tag = "SYNTHETIC cohort (virtual subjects, docs/subjects.md)" if synthetic else "recorded cohort"
     print(f"Direction identification accuracy, {len(files)} subjects, {tag}")
     print(f"fit on set 1 (single1); default mapping: {DEFAULT_MAPPING} (ours); mean +- sd, %")
-    print(f"{'method':<10} " + " ".join(f"{s + ' ours':>13} {s + ' paper':>12}" for s in SETS))
+    print(f"{'method':<10} " + " ".join(f"{s + ' here':>13} {s + ' paper':>12}" for s in SETS))
     for m in MAPPINGS:
         row = []
         for s in SETS:
