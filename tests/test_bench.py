@@ -11,7 +11,7 @@ import pytest
 
 from footteleop.bench import latency as L
 from footteleop.bench.goals import latency_goals
-from footteleop.bench.models import reduced_panda
+from footteleop.bench.models import bench_arm
 from footteleop.bench.rate import RateLimiter
 from footteleop.bench.stats import summarize
 from footteleop.cli import main
@@ -42,7 +42,7 @@ def test_rate_limiter_keeps_exact_deadlines():
 
 def test_floor_uses_a_correct_pose_and_jacobian():
     """The floor's cheap call sequence gives the same pose and Jacobian as the full one."""
-    arm = reduced_panda()
+    arm = bench_arm()
     q = arm.q_home + 0.1
     d1, d2 = arm.model.createData(), arm.model.createData()
     J1 = pin.computeFrameJacobian(arm.model, d1, q, arm.frame_id, pin.LOCAL_WORLD_ALIGNED)

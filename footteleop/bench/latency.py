@@ -95,57 +95,75 @@ def bench_floor(n: int, arm: BenchArm | None = None) -> dict:
 
 
 # --------------------------------------------------------------------------- IK vs Pink
-def _our_ik(arm: BenchArm):
-    try:
-        from footteleop.ik import RcmIK
-    except ImportError as exc:
-        raise Unavailable(f"footteleop.ik not available ({exc})") from None
-    if arm.arm is None:
-        raise Unavailable("footteleop.robot not available (RcmIK needs a scene Arm)")
-    return RcmIK(arm.arm, DT)
+def rcm_targets(ik, n: int, dt: float = DT) -> list[pin.SE3]:
+    """Tool-tip SE(3) targets of a smooth RCM trajectory about the trocar (synthetic).
+
+    r(t) = r_home + (0.25 sin, 0.15 sin, 0.03 sin, 0.8 sin) of (0.5, 0.35, 0.4, 0.3) Hz
+    (rad, rad, m, rad): pan, tilt, insertion and roll all moving, as while suturing. Each target
+    is the full pose implied by r (``RcmIK.target``), so both solvers get the same frame task.
+    """
+    r0 = ik.home_rcm()
+    amp = np.array([0.25, 0.15, 0.03, 0.8])
+    freq = np.array([0.5, 0.35, 0.4, 0.3])
+    out = []
+    for k in range(n):
+        r = r0 + amp * np.sin(2 * np.pi * freq * k * dt)
+        R, t = ik.target(r)
+        out.append(pin.SE3(np.array(R), np.array(t)))
+    return out
 
 
 def bench_ik_pair(n: int, arm: BenchArm | None = None) -> dict[str, dict]:
-    """``ik_us`` and ``peer_pink_us`` on the same start q, targets, dt and limits.
+    """``ik_us`` and ``peer_pink_us``: same arm, start q, SE(3) targets, dt and limits.
 
     Each side runs the same closed loop (q_next = step(q, target)); besides time we report the
-    RMS and max tool position error to the target over the run, so the comparison is fair.
+    RMS / max tip error and the max RCM error (trocar to shaft line) to the target over the run,
+    so a fast-but-wrong solver cannot win. Limits: joint position box and velocity limit
+    (``v_max * velocity_scale``, the same vector for both).
     """
-    arm = arm or bench_arm()
-    pin.framesForwardKinematics(arm.model, arm.data, arm.q_home)
-    home = pin.SE3(arm.data.oMf[arm.frame_id])
-    targets = circle_targets(home, n)
-    rows: dict[str, dict] = {}
-    try:
-        ours = _our_ik(arm)
-        rows["ik_us"] = _closed_loop(ours.step, arm, targets)
-    except Unavailable as exc:
-        rows["ik_us"] = {"na": str(exc)}
+    from footteleop.ik import RcmIK
+
     from .peer_pink import PinkPeer
 
-    peer = PinkPeer(arm.model, arm.model.createData(), arm.frame, DT, arm.q_home)
-    rows["peer_pink_us"] = {**_closed_loop(peer.step, arm, targets), "solver": "daqp",
-                            "task": "frame pose (+1e-3 posture), configuration + velocity limits"}
-    return rows
+    arm = arm or bench_arm()
+    ik = RcmIK(arm.arm, DT, config=arm.scene.ik)
+    targets = rcm_targets(ik, n)
+    v_lim = arm.arm.v_max * ik.params["velocity_scale"]
+    peer = PinkPeer(arm.model, arm.model.createData(), arm.frame, DT, arm.q_home,
+                    velocity_limit=v_lim)
+    ours = _closed_loop(lambda q, T: ik.step(q, T).q, arm, targets)
+    theirs = _closed_loop(peer.step, arm, targets)
+    return {
+        "ik_us": {**ours, "task": "RcmIK: RCM (2) + tip (3) + roll (1), DLS, limits"},
+        "peer_pink_us": {**theirs, "solver": "daqp",
+                         "task": "pink FrameTask (pose) + PostureTask 1e-3, ConfigurationLimit + VelocityLimit"},
+    }
 
 
 def _closed_loop(step, arm: BenchArm, targets) -> dict:
     model, data, fid = arm.model, arm.model.createData(), arm.frame_id
+    trocar = np.asarray(arm.arm.trocar, float)
     q = arm.q_home.copy()
     samples = np.empty(len(targets), dtype=np.int64)
     err = np.empty(len(targets))
+    rcm = np.empty(len(targets))
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    inside = True
     clock = time.perf_counter_ns
     for i, target in enumerate(targets):
         t0 = clock()
         q = step(q, target)
         samples[i] = clock() - t0
         pin.framesForwardKinematics(model, data, q)
-        err[i] = np.linalg.norm(data.oMf[fid].translation - target.translation)
-    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+        M = data.oMf[fid]
+        err[i] = np.linalg.norm(M.translation - target.translation)
+        w = M.rotation.T @ (trocar - M.translation)
+        rcm[i] = np.hypot(w[0], w[1])
+        inside &= bool(np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9))
     return {**summarize(samples).as_dict(),
             "tip_err_rms_m": float(np.sqrt(np.mean(err ** 2))),
-            "tip_err_max_m": float(err.max()),
-            "within_limits": bool(np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9))}
+            "tip_err_max_m": float(err.max()), "rcm_err_max_m": float(rcm.max()),
+            "within_limits": inside}
 
 
 # --------------------------------------------------------------------------- pipeline rows
@@ -157,12 +175,127 @@ def _pipeline_cls():
     return Pipeline
 
 
-def bench_cycle(n: int, paced: bool) -> dict:
-    raise Unavailable("footteleop.teleop not available")
+def cohort_recording(k: int = 1):
+    """Subject k of the shipped (synthetic) cohort; simulated in memory if not shipped yet."""
+    from footteleop.paths import SUBJECTS_DIR
+
+    path = SUBJECTS_DIR / f"subject{k:02d}.csv"
+    if path.is_file():
+        from footteleop.recording import read_recording
+
+        return read_recording(path), str(path.name)
+    from footteleop.subjects import cohort_params, simulate
+
+    return simulate(cohort_params()[k - 1]), f"subject{k:02d} (simulated in memory, synthetic)"
 
 
-def bench_scene(n: int) -> dict:
-    raise Unavailable("footteleop.teleop not available")
+def make_pipeline(sample_hz: float, filter_kind: str | None = None, k: int = 1):
+    """A Pipeline with subject k's model (default mapping), for samples at ``sample_hz``.
+
+    Returns (pipeline, recording, label). ``filter_kind`` overrides [pipeline] filter.
+    """
+    Pipeline = _pipeline_cls()
+    from dataclasses import replace
+
+    from footteleop.device import FootInterface
+    from footteleop.mapping import DEFAULT_MAPPING, fit_mapping
+    from footteleop.teleop import PipelineConfig
+
+    rec, label = cohort_recording(k)
+    device = FootInterface.default()
+    model = fit_mapping(DEFAULT_MAPPING, rec, device)
+    pcfg = PipelineConfig.load()
+    if filter_kind is not None:
+        pcfg = replace(pcfg, filter=filter_kind)
+    pipe = Pipeline(model, device=device, sample_hz=sample_hz, pipeline_config=pcfg)
+    return pipe, rec, f"{label}, mapping {DEFAULT_MAPPING}, filter {pcfg.filter}"
+
+
+def forces_at(rec, rate_hz: float, n: int, start: float | None = None) -> np.ndarray:
+    """(n, 8) forces resampled (linear interpolation) at ``rate_hz`` from ``start`` s (default:
+    the first sample), wrapping around the recording if n cycles outlast it."""
+    t = np.asarray(rec.t, float)
+    F = np.asarray(rec.forces, float)
+    t0 = t[0] if start is None else start
+    tk = t0 + np.arange(n) / rate_hz
+    tk = t[0] + np.mod(tk - t[0], t[-1] - t[0])
+    return np.stack([np.interp(tk, t, F[:, j]) for j in range(F.shape[1])], axis=1)
+
+
+def _keep_engaged(pipe, o) -> None:
+    """An operator who (re-)engages the clutch as soon as the stream allows (as Pipeline.run)."""
+    if o.reason in ("disengaged", "input_loss"):
+        pipe.engage()
+
+
+def bench_cycle(n: int, paced: bool, warmup: int = 500) -> dict:
+    """One Pipeline.step per cycle with a fresh sample every cycle (1 kHz input, the heavier
+    case: the per-sample stages run every cycle), forces from subject01 resampled to 1 kHz.
+
+    Timed from just before the sample is handed in to the return of the joint command. Paced:
+    a RateLimiter at 1 kHz; ``wake_late_us`` is how late the loop woke after each deadline.
+    """
+    pipe, rec, label = make_pipeline(1.0 / DT)
+    F = forces_at(rec, 1.0 / DT, n + warmup)
+    samples = np.empty(n, dtype=np.int64)
+    late = np.empty(n, dtype=np.int64)
+    clock = time.perf_counter_ns
+    rate = RateLimiter(1.0 / DT) if paced else None
+    driving = 0
+    for k in range(n + warmup):
+        if rate is not None:
+            deadline = rate.sleep()
+            woke = clock()
+        t0 = clock()
+        o = pipe.step(F[k], k * DT)
+        t1 = clock()
+        _keep_engaged(pipe, o)
+        i = k - warmup
+        if i >= 0:
+            samples[i] = t1 - t0
+            driving += o.reason == ""
+            if rate is not None:
+                late[i] = woke - int(deadline * 1e9)
+    row = {**summarize(samples).as_dict(), "input": label, "sample_rate_hz": 1.0 / DT,
+           "paced_hz": 1.0 / DT if paced else None, "driving_fraction": driving / n,
+           "joint_limit_violations": int(pipe.joint_limit_violations)}
+    if rate is not None:
+        row["wake_late_us"] = summarize(late).as_dict()
+        row["overruns"] = rate.overruns
+    return row
+
+
+def bench_scene(n: int, paced: bool = True, warmup: int = 500) -> dict:
+    """The three arms in one 1 kHz cycle: the foot Pipeline.step (fresh sample every cycle, as
+    ``bench_cycle``) + both hand arms (footteleop.demo.HandArm: Smoother + RcmIK each) on the
+    scripted suturing pattern (footteleop.hands.ScriptedHands), timed as one cycle."""
+    from footteleop.demo.hand_arm import HandArm
+    from footteleop.hands import ScriptedHands
+
+    pipe, rec, label = make_pipeline(1.0 / DT)
+    hands = ScriptedHands()
+    arms = [HandArm(pipe.scene.arm(a), pipe.scene, DT) for a in hands.arms]
+    F = forces_at(rec, 1.0 / DT, n + warmup)
+    zero = np.zeros(4)
+    samples = np.empty(n, dtype=np.int64)
+    clock = time.perf_counter_ns
+    rate = RateLimiter(1.0 / DT) if paced else None
+    for k in range(n + warmup):
+        if rate is not None:
+            rate.sleep()
+        t = k * DT
+        t0 = clock()
+        o = pipe.step(F[k], t)
+        poses = hands.poses(t)
+        for h in arms:
+            h.step(poses.get(h.name, zero))
+        t1 = clock()
+        _keep_engaged(pipe, o)
+        if k >= warmup:
+            samples[k - warmup] = t1 - t0
+    return {**summarize(samples).as_dict(), "arms": [pipe.arm.name] + [h.name for h in arms],
+            "input": label, "hands": "ScriptedHands (suturing pattern)",
+            "paced_hz": 1.0 / DT if paced else None}
 
 
 def bench_step_delay() -> dict:
@@ -199,10 +332,7 @@ def run_latency(quick: bool = False, progress=None) -> dict:
     rows["scene_cycle_us"] = _row(bench_scene, n_of("scene", quick))
     say("ik_us / peer_pink_us")
     pair = _row(bench_ik_pair, n_of("ik", quick))
-    if "ik_us" in pair:
-        rows.update(pair)
-    else:
-        rows["ik_us"] = rows["peer_pink_us"] = pair
+    rows.update(pair if "ik_us" in pair else {"ik_us": pair, "peer_pink_us": pair})
     say("step_delay_ms / rest_jitter")
     delay = _row(bench_step_delay)
     if "step_delay_ms" in delay:

@@ -19,10 +19,14 @@ import pinocchio as pin
 
 
 class PinkPeer:
-    """Pink IK on one frame-pose task (+ a light posture task), configuration + velocity limits."""
+    """Pink IK on one frame-pose task (+ a light posture task), configuration + velocity limits.
+
+    ``velocity_limit`` (nv,) rad/s: None reads ``model.velocityLimit``.
+    """
 
     def __init__(self, model, data, frame: str, dt: float, q0: np.ndarray,
-                 solver: str = "daqp", posture_cost: float = 1e-3, damping: float = 1e-12):
+                 solver: str = "daqp", posture_cost: float = 1e-3, damping: float = 1e-12,
+                 velocity_limit=None):
         import pink
         from pink.limits import ConfigurationLimit, VelocityLimit
 
@@ -35,7 +39,7 @@ class PinkPeer:
         self.posture_task = pink.PostureTask(cost=posture_cost)
         self.posture_task.set_target(np.asarray(q0, float))
         self.tasks = [self.frame_task, self.posture_task]
-        self.limits = [ConfigurationLimit(model), VelocityLimit(model)]
+        self.limits = [ConfigurationLimit(model), VelocityLimit(model, velocity_limit)]
         self.frame = frame
 
     def step(self, q: np.ndarray, target: pin.SE3) -> np.ndarray:
