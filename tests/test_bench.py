@@ -29,13 +29,40 @@ def test_summarize_matches_numpy_and_orders():
         summarize([])
 
 
-def test_rate_limiter_keeps_exact_deadlines():
-    """Deadlines are t0 + k*period exactly, whatever the loop body costs (no drift)."""
-    rate = RateLimiter(2000.0)
+class FakeClock:
+    """A clock that advances 1 us per read and by the slept time on sleep (no real waiting)."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        self.now += 1e-6
+        return self.now
+
+    def sleep(self, s):
+        self.now += s
+
+
+def test_rate_limiter_keeps_exact_deadlines(monkeypatch):
+    """Deadlines are t0 + k*period exactly, whatever the loop body costs (no drift); a loop more
+    than a period late re-anchors on now and counts an overrun instead of bursting."""
+    import footteleop.bench.rate as rate_mod
+
+    clock = FakeClock()
+    monkeypatch.setattr(rate_mod.time, "sleep", clock.sleep)
+    rate = RateLimiter(1000.0, clock=clock)
     first = rate.next_deadline
-    deadlines = [rate.sleep() for _ in range(50)]
-    np.testing.assert_allclose(np.diff(deadlines), rate.period, rtol=0, atol=1e-12)
-    assert deadlines[0] == first
+    deadlines = []
+    for k in range(50):
+        clock.now += 1e-4 * (k % 5)          # loop bodies of 0..0.4 ms
+        deadlines.append(rate.sleep())
+        assert clock.now >= deadlines[-1]    # never returns early
+    np.testing.assert_allclose(np.diff(deadlines), rate.period, rtol=0, atol=1e-9)
+    assert deadlines[0] == first and rate.overruns == 0
+    clock.now += 0.01                        # a 10 ms stall
+    d = rate.sleep()
+    assert rate.overruns == 1 and d == pytest.approx(clock.now, abs=1e-5)
+    assert rate.sleep() == pytest.approx(d + rate.period)
     with pytest.raises(ValueError):
         RateLimiter(0.0)
 
