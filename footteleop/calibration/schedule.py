@@ -1,0 +1,57 @@
+"""The calibration session's cue plan: the paper's single-direction block (section V-A).
+
+Order and trial count come from :mod:`footteleop.subjects.protocol` (``block_movements``: F, B,
+L, R, TU, TD, LT, RT, three trials each); nominal phase durations (initial rest, outward, 1 s
+hold, return, rest) are the virtual subjects' defaults (``SubjectParams``), so a virtual subject
+played by the emulator and a person following the cues move on the same plan. The plan is
+nominal: the session is paced by the foot (see session.py), the times drive the cues only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..directions import intent
+from ..subjects.model import SubjectParams
+from ..subjects.protocol import Movement, block_movements
+
+#: what the terminal says for each code
+DIRECTION_NAMES = {
+    "F": "FORWARD", "B": "BACKWARD", "L": "LEFT", "R": "RIGHT", "TU": "TOE UP",
+    "TD": "TOE DOWN", "LT": "LEFT TORSION (counter-clockwise)", "RT": "RIGHT TORSION (clockwise)",
+}
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Nominal phase durations, s (defaults: footteleop.subjects.SubjectParams)."""
+
+    initial_rest: float
+    t_out: float
+    hold: float
+    t_back: float
+    rest: float
+
+    @classmethod
+    def protocol(cls) -> "Timing":
+        p = SubjectParams()
+        return cls(p.initial_rest, p.t_out, p.hold, p.t_back, p.rest)
+
+
+def cue_plan(block: str = "single1", timing: Timing | None = None) -> list[Movement]:
+    """The block's movements in protocol order with nominal start times (s from block start)."""
+    tm = timing or Timing.protocol()
+    t = tm.initial_rest
+    plan = []
+    for code, trial in block_movements(block):
+        intent(code)        # validates the code
+        mv = Movement(block, code, trial, t, tm.t_out, tm.hold, tm.t_back)
+        plan.append(mv)
+        t = mv.end + tm.rest
+    return plan
+
+
+def plan_duration(plan: list[Movement], timing: Timing | None = None) -> float:
+    """Nominal length of the session, s (last movement's end + a rest)."""
+    tm = timing or Timing.protocol()
+    return plan[-1].end + tm.rest if plan else 0.0

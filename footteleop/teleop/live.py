@@ -1,0 +1,557 @@
+"""The live loop: a live input source -> :class:`~footteleop.teleop.Pipeline` -> joint command.
+
+One iteration (docs/live.md)::
+
+    s = source.read(timeout)            # next valid sample or None (bad frames never get here)
+    sample:  watchdog.feed(s.t_host); tare while taring; pipeline.step(forces, t) -> q;
+             latency = perf_counter() - s.t_host; recorder.write (after q is out)
+    none by the deadline:  pipeline.step(None, t)   # zero-order hold; keeps the law/Ruckig/IK at
+                                                    # the control rate when the input is slower
+    supervise: watchdog.check(now) -> hold (disengage) + alert; keys / auto-engage; viewer
+
+The loop is **sample-driven**: a sample is stepped the moment it is received (latency = the
+pipeline's compute only), and a filler cycle runs when no sample arrived ``1.5 / rate_hz`` s after
+the last step (then every ``1 / rate_hz`` s). With a 1 kHz device this is one cycle per sample;
+with a 50 Hz replay the control still runs at 1 kHz between samples. A sample older than
+``max_lag`` on arrival (the loop fell behind) is recorded and feeds the watchdog but is not
+stepped (``stale_skipped``), so latency stays bounded instead of a backlog growing.
+
+Safety (issue 6): the arm starts held; the operator engages (``request_engage``, Enter/'c' in
+the terminal). No valid sample for ``watchdog_timeout`` (50 ms) holds the arm (the pipeline's
+clutch is opened) and alerts; a returning stream only makes re-engagement *possible*.
+``auto_engage`` (s) re-engages by itself once the stream has been back that long: **for
+unattended tests only**, never with a person at the pedal.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import queue
+import sys
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+#: samples kept for the latency percentiles (the last this-many)
+LATENCY_RING = 1 << 17
+
+
+@dataclass
+class LiveConfig:
+    """Live-loop settings (SI). ``auto_engage``: None (operator only) or s of fresh stream after
+    which the loop engages by itself (unattended tests). ``tare``: find f0 from a rest window at
+    start (0.5 s). ``max_lag``: s; older samples are not stepped. ``viewer_hz``: publish rate."""
+
+    watchdog_timeout: float = 0.050
+    auto_engage: float | None = None
+    tare: bool = True
+    tare_window: float = 0.5
+    max_lag: float = 0.020
+    viewer_hz: float = 30.0
+
+
+def _stderr(msg: str) -> None:
+    print(f"teleop: {msg}", file=sys.stderr, flush=True)
+
+
+def _pct_us(x: np.ndarray) -> dict:
+    if x.size == 0:
+        return {"p50": None, "p99": None, "max": None, "n": 0}
+    return {"p50": float(np.percentile(x, 50) * 1e6), "p99": float(np.percentile(x, 99) * 1e6),
+            "max": float(x.max() * 1e6), "n": int(x.size)}
+
+
+class Ring:
+    """Fixed-size float ring (no allocation per push)."""
+
+    def __init__(self, n: int = LATENCY_RING):
+        self.buf = np.zeros(n)
+        self.k = 0
+        self.count = 0
+
+    def push(self, v: float) -> None:
+        self.buf[self.k] = v
+        self.k = (self.k + 1) % self.buf.size
+        self.count += 1
+
+    def values(self) -> np.ndarray:
+        return self.buf[: min(self.count, self.buf.size)].copy()
+
+
+class LiveRecorder:
+    """The raw stream in the recording format (footteleop.recording.RecordingWriter), row by row.
+
+    Every row is flushed to the OS at once (a Ctrl-C, crash or kill -9 loses nothing written);
+    a background thread fsyncs the file every ``sync_s`` s, so a power loss costs at most that
+    much. ``t`` is the device clock (s, unwrapped); a device restart (clock back to 0) is shifted
+    to continue after the last row, as the format needs strictly increasing t.
+    """
+
+    def __init__(self, path, meta: dict | None = None, sync_s: float = 0.2):
+        from ..recording import RecordingWriter
+
+        self.writer = RecordingWriter(path, meta or {}, flush_s=0.0)
+        self.path = self.writer.path
+        self._offset = 0.0
+        self._last = -math.inf
+        self._stop = threading.Event()
+        self.sync_s = float(sync_s)
+        # fsync on a second descriptor of the same file: it syncs the inode's dirty pages
+        self._fd = os.open(self.path, os.O_RDONLY)
+        self._thread = threading.Thread(target=self._sync, name="footteleop-record-sync",
+                                        daemon=True)
+        self._thread.start()
+
+    @property
+    def count(self) -> int:
+        return self.writer.count
+
+    def write(self, t_device: float, forces, block: str = "", trial: int = 0,
+              target: str = "") -> None:
+        t = t_device + self._offset
+        if not t > self._last + 5e-7:     # the format keeps 1 us: rows must differ by >= 1 us
+            self._offset += self._last + 1e-6 - t
+            t = self._last + 1e-6
+        self._last = t
+        self.writer.write(t, forces, block, trial, target)
+
+    def _sync(self) -> None:
+        while not self._stop.wait(self.sync_s):
+            try:
+                os.fsync(self._fd)
+            except OSError:
+                return
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(1.0)
+        self.writer.close()
+        try:
+            os.fsync(self._fd)
+        except OSError:
+            pass
+        os.close(self._fd)
+
+
+class KeyReader:
+    """Operator keys from a file descriptor (stdin) in a thread: cbreak mode on a terminal (one
+    key, no Enter needed), bytes as they come from a pipe. ``keys`` is a queue of characters."""
+
+    def __init__(self, fd: int | None = None):
+        self.fd = sys.stdin.fileno() if fd is None else fd
+        self.keys: queue.SimpleQueue[str] = queue.SimpleQueue()
+        self._stop = threading.Event()
+        self._saved = None
+        self._thread = threading.Thread(target=self._run, name="footteleop-keys", daemon=True)
+
+    def start(self) -> "KeyReader":
+        if os.isatty(self.fd):
+            import termios
+            import tty
+
+            self._saved = termios.tcgetattr(self.fd)
+            tty.setcbreak(self.fd)          # ISIG stays on: Ctrl-C still interrupts
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        import select
+
+        while not self._stop.is_set():
+            try:
+                r, _, _ = select.select([self.fd], [], [], 0.1)
+                if not r:
+                    continue
+                data = os.read(self.fd, 64)
+            except (OSError, ValueError):
+                return
+            if not data:
+                return          # EOF (stdin closed / /dev/null)
+            for ch in data.decode("utf-8", "replace"):
+                self.keys.put(ch)
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._saved is not None:
+            import termios
+
+            termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
+            self._saved = None
+
+
+class LiveLoop:
+    """Run ``pipeline`` (a :class:`~footteleop.teleop.Pipeline`, or anything with ``step(forces
+    | None, t) -> out`` with ``out.q``, ``engage() -> bool``, ``disengage()``, ``report()``) on
+    the samples of ``source`` (a connected :class:`~footteleop.input.InputSource`).
+
+    recorder: a :class:`LiveRecorder` (or None). send_time: callable t_device -> perf_counter
+    send time (the emulator's clock; gives the end-to-end latency). keys: a :class:`KeyReader`
+    (or anything with a ``keys`` queue). viewer: a ViewerThread (``publish(ViewerState)``).
+    on_cycle: ``f(loop, out, sample_or_None)`` after every step, on the loop thread (tests).
+    input_rate_hz: expected sample rate (tare window length).
+
+    API (thread-safe requests, served on the loop thread): :meth:`request_engage`,
+    :meth:`request_disengage`, :meth:`request_tare`, :meth:`stop`. :meth:`run` blocks and
+    returns the report.
+    """
+
+    def __init__(self, source, pipeline, config: LiveConfig | None = None, recorder=None,
+                 send_time=None, keys=None, viewer=None, on_cycle=None,
+                 input_rate_hz: float = 1000.0, rate_hz: float | None = None, alert=_stderr,
+                 device=None):
+        self.source = source
+        self.pipeline = pipeline
+        self.config = config or LiveConfig()
+        self.recorder = recorder
+        self.send_time = send_time
+        self.keys = keys
+        self.viewer = viewer
+        self.on_cycle = on_cycle
+        self.alert = alert
+        self.device = device
+        self.input_rate_hz = float(input_rate_hz)
+        pc = getattr(pipeline, "pconfig", None)
+        self.rate_hz = float(rate_hz or (pc.rate_hz if pc is not None else 1000.0))
+        self.period = 1.0 / self.rate_hz
+        from ..input import Watchdog
+
+        self.watchdog = Watchdog(self.config.watchdog_timeout)
+        self._requests: queue.SimpleQueue[str] = queue.SimpleQueue()
+        self._stop = threading.Event()
+        self.engaged = False
+        self.tared = not self.config.tare
+        self.f0: np.ndarray | None = None
+        self._tare = None
+        self._trips_seen = 0
+        self._back_since: float | None = None
+        self._t_last = -math.inf
+        self._last_forces: np.ndarray | None = None
+        self._next_publish = 0.0
+        self.latency = Ring()
+        self.e2e = Ring()
+        self.cycles = self.sample_steps = self.filler_steps = self.stale_skipped = 0
+        self.engages = self.tares = 0
+        self.t_first_device: float | None = None
+        self.t_last_device: float | None = None
+        self.n_samples = 0
+        self.ended = ""
+        self.out = None
+        self.t0 = time.perf_counter()
+        if self.config.tare:
+            self.request_tare()
+
+    # ---------------------------------------------------------------- requests (any thread)
+    def request_engage(self) -> None:
+        """The operator's clutch: engage on the next cycle (if the stream is fresh, tared)."""
+        self._requests.put("engage")
+
+    def request_disengage(self) -> None:
+        self._requests.put("disengage")
+
+    def request_tare(self) -> None:
+        """Hold the arm, take f0 from the next rest window (0.5 s), then wait for an engage."""
+        self._requests.put("tare")
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    # ---------------------------------------------------------------- the loop
+    def run(self, duration: float | None = None) -> dict:
+        """Loop until ``duration`` s, :meth:`stop`, the end of a replay, 'q' or Ctrl-C; returns
+        the report (also on Ctrl-C: KeyboardInterrupt ends the loop cleanly)."""
+        src = self.source
+        self.t0 = t0 = time.perf_counter()
+        end = math.inf if duration is None else t0 + float(duration)
+        last_step = t0
+        after_sample = True
+        self.ended = "stopped"
+        try:
+            while not self._stop.is_set():
+                now = time.perf_counter()
+                if now >= end:
+                    self.ended = "duration"
+                    break
+                deadline = last_step + (1.5 if after_sample else 1.0) * self.period
+                s = src.read(timeout=max(0.0, min(deadline, end) - now))
+                if s is not None:
+                    last_step = self._on_sample(s)
+                    after_sample = True
+                elif getattr(src, "exhausted", False):
+                    self.ended = "stream_end"
+                    break
+                elif time.perf_counter() >= deadline:
+                    last_step = self._step(None, None)
+                    after_sample = False
+                self._supervise(time.perf_counter())
+        except KeyboardInterrupt:
+            self.ended = "interrupted"
+        finally:
+            self.duration = time.perf_counter() - t0
+        return self.report()
+
+    def _t(self, now: float) -> float:
+        t = now - self.t0
+        if not t > self._t_last:             # samples of one serial chunk share a t_host
+            t = self._t_last + 1e-7
+        self._t_last = t
+        return t
+
+    def _step(self, forces, sample) -> float:
+        out = self.pipeline.step(forces, self._t(time.perf_counter()))
+        t_out = time.perf_counter()          # the joint command is out
+        self.out = out
+        self.cycles += 1
+        if sample is None:
+            self.filler_steps += 1
+        else:
+            self.sample_steps += 1
+            self.latency.push(t_out - sample.t_host)
+            if self.send_time is not None:
+                self.e2e.push(t_out - self.send_time(sample.t_device))
+        if self.on_cycle is not None:
+            self.on_cycle(self, out, sample)
+        return t_out
+
+    def _on_sample(self, s) -> float:
+        self.watchdog.feed(s.t_host)
+        if self._back_since is None:
+            self._back_since = s.t_host
+        self.n_samples += 1
+        if self.t_first_device is None:
+            self.t_first_device = s.t_device
+        self.t_last_device = s.t_device
+        forces = s.forces
+        self._last_forces = forces
+        if self._tare is not None:
+            self._tare_step(forces)
+        if time.perf_counter() - s.t_host > self.config.max_lag:
+            self.stale_skipped += 1
+            t_step = time.perf_counter()
+        else:
+            t_step = self._step(forces, s)
+        if self.recorder is not None:
+            self.recorder.write(s.t_device, forces)
+        return t_step
+
+    # ---------------------------------------------------------------- tare, clutch, keys
+    def _tare_step(self, forces) -> None:
+        self._tare.step(forces)
+        if self._tare.ready:
+            f0 = self._tare.home
+            self._tare = None
+            self.f0 = f0
+            model = getattr(getattr(self.pipeline, "mapping", None), "model", None)
+            if model is not None and hasattr(model, "set_home"):
+                model.set_home(f0)
+            deadman = getattr(getattr(self.pipeline, "command", None), "deadman", None)
+            if deadman is not None:
+                deadman.home[:] = f0          # foot off = back at *this* rest pretension
+            self.tared = True
+            self.tares += 1
+            self.alert("tared (f0 from a %.1f s rest window); %s" % (
+                self.config.tare_window,
+                "auto-engage armed (unattended test mode)" if self.config.auto_engage is not None
+                else "press Enter or 'c' to engage"))
+
+    def _start_tare(self) -> None:
+        from ..signal import Tare
+
+        self._disengage()
+        self.tared = False
+        self._tare = Tare.for_rate(self.input_rate_hz, self.config.tare_window)
+        self.alert("taring: hold the foot still at home")
+
+    def _engage(self, now: float) -> bool:
+        if not self.tared:
+            self.alert("cannot engage yet: taring (hold the foot still)")
+            return False
+        if self.engaged:
+            return True
+        if not self.watchdog.reengage():
+            self.alert("cannot engage: no fresh input stream")
+            return False
+        if not self.pipeline.engage():
+            self.alert("cannot engage: the pipeline has no fresh sample yet")
+            return False
+        self.engaged = True
+        self.engages += 1
+        self.alert("engaged: the foot drives the arm (Enter/'c' re-engages, 'd' holds, "
+                   "'t' tares, 'q' quits)")
+        return True
+
+    def _disengage(self) -> None:
+        self.pipeline.disengage()
+        self.engaged = False
+
+    def _supervise(self, now: float) -> None:
+        wd = self.watchdog
+        wd.check(now)
+        if wd.trips != self._trips_seen:
+            self._trips_seen = wd.trips
+            self._back_since = None
+            self._disengage()
+            self.alert(f"INPUT LOST: no valid sample for {wd.timeout * 1e3:.0f} ms, arm held; "
+                       "re-engage (Enter/'c') once the stream is back")
+        if self.keys is not None:
+            while True:
+                try:
+                    ch = self.keys.keys.get_nowait()
+                except queue.Empty:
+                    break
+                self._key(ch)
+        while True:
+            try:
+                req = self._requests.get_nowait()
+            except queue.Empty:
+                break
+            if req == "engage":
+                self._engage(now)
+            elif req == "disengage":
+                self._disengage()
+                self.alert("disengaged: arm held")
+            elif req == "tare":
+                self._start_tare()
+        a = self.config.auto_engage
+        if (a is not None and not self.engaged and self.tared and self._back_since is not None
+                and wd.fresh(now) and now - self._back_since >= a):
+            self._engage(now)
+        if self.viewer is not None and now >= self._next_publish and self.out is not None:
+            self._next_publish = now + 1.0 / self.config.viewer_hz
+            self._publish()
+
+    def _key(self, ch: str) -> None:
+        if ch in ("\n", "\r", "c", "C", " "):
+            self.request_engage()
+        elif ch in ("d", "D"):
+            self.request_disengage()
+        elif ch in ("t", "T"):
+            self.request_tare()
+        elif ch in ("q", "Q"):
+            self.ended = "quit"
+            self.stop()
+
+    def _publish(self) -> None:
+        try:
+            from ..viewer import ViewerState
+
+            p = self.pipeline
+            snap = p.snapshot()
+            q = {a.name: np.asarray(a.q_home, float) for a in p.scene.arms}
+            q[p.arm.name] = snap["q"]
+            pedal = np.zeros(4)
+            if self.device is not None and self._last_forces is not None:
+                try:
+                    pedal = np.asarray(self.device.pose_from_forces(self._last_forces), float)
+                except Exception:   # noqa: BLE001 - a pose the device model refuses: show home
+                    pass
+            self.viewer.publish(ViewerState(q=q, pedal=pedal, modes=snap["isometric"],
+                                            clutch=bool(snap["hold"]), t=snap["t"]))
+        except Exception as exc:    # noqa: BLE001 - the viewer must never stop the loop
+            self.alert(f"viewer off ({type(exc).__name__}: {exc})")
+            self.viewer = None
+
+    # ---------------------------------------------------------------- report
+    def report(self) -> dict:
+        st = self.source.stats
+        span = None
+        if self.t_first_device is not None and self.n_samples > 1:
+            span = self.t_last_device - self.t_first_device
+        rate = (self.n_samples - 1) / span if span else None
+        pr = self.pipeline.report() if hasattr(self.pipeline, "report") else {}
+        return {
+            "input": {"uri": getattr(self.source, "uri", ""), **st.as_dict(),
+                      "rate_hz": rate, "expected_rate_hz": self.input_rate_hz},
+            "watchdog_trips": int(self.watchdog.trips),
+            "watchdog_timeout_ms": self.watchdog.timeout * 1e3,
+            "latency_us": _pct_us(self.latency.values()),
+            "latency_definition": "host receive (Sample.t_host) to joint command out "
+                                  "(Pipeline.step returned)",
+            "end_to_end_latency_us": (_pct_us(self.e2e.values()) if self.send_time else None),
+            "loop": {"rate_hz": self.rate_hz, "cycles": self.cycles,
+                     "sample_steps": self.sample_steps, "filler_steps": self.filler_steps,
+                     "stale_skipped": self.stale_skipped, "engages": self.engages,
+                     "tares": self.tares, "engaged_at_end": self.engaged,
+                     "auto_engage_s": self.config.auto_engage,
+                     "duration_s": getattr(self, "duration", None), "ended": self.ended},
+            "recording": ({"path": str(self.recorder.path), "samples": self.recorder.count}
+                          if self.recorder is not None else None),
+            "pipeline": pr,
+        }
+
+
+# -------------------------------------------------------------------- subject model choice
+
+def guess_input_rate(source, default: float = 1000.0) -> float:
+    """Sample rate of a source: a replay/sim's own (its time column), else ``default`` (the
+    wire formats' live rate, 1 kHz)."""
+    t = getattr(source, "t", None)
+    if t is not None and len(t) > 1:
+        return float(1.0 / np.median(np.diff(t)))
+    return float(default)
+
+
+def theoretical_kinematic(device):
+    """The ``kinematic`` mapping without a calibration: pose offsets normalised by the device's
+    theoretical workspace (D = +-1 at the boundary, ``device.workspace``), home = the device's
+    pretension until the live tare replaces it."""
+    from ..mapping import KinematicMapping
+
+    m = KinematicMapping(device)
+    m.home = np.asarray(device.home_forces, float).copy()
+    m.hi = np.asarray(device.workspace, float).reshape(4).copy()
+    m.lo = m.hi.copy()
+    m.fitted = True
+    m.info = {"normalisation": "device workspace (theoretical, no calibration)"}
+    return m
+
+
+def model_for_input(uri: str, subject_model=None, mapping: str | None = None, device=None):
+    """(model, description) for a live run.
+
+    ``subject_model`` (path): load_model. Else ``replay:PATH`` / ``sim:...``: fit ``mapping``
+    (default DEFAULT_MAPPING) on the recording's (or virtual subject's) single1 block. Else:
+    :func:`theoretical_kinematic`. The description names the choice for the report.
+    """
+    from ..mapping import DEFAULT_MAPPING, fit_mapping, load_model
+
+    if subject_model is not None:
+        m = load_model(subject_model)
+        return m, {"method": m.name, "source": f"subject model {subject_model}"}
+    from ..input import parse_uri
+
+    scheme, netloc, path, q = parse_uri(uri)
+    name = mapping or DEFAULT_MAPPING
+    rec = None
+    if scheme == "replay":
+        from ..recording import read_recording
+
+        rec = read_recording(netloc + path)
+    elif scheme == "sim":
+        from ..input.sim import simulate_forces  # noqa: F401 - same subject resolution
+        from .. import subjects
+
+        spec, seed = netloc + path, q.get("seed")
+        if seed not in (None, ""):
+            params = subjects.draw_params(int(seed), subject=spec or None)
+        else:
+            by = {p.subject: p for p in subjects.cohort_params()}
+            if (spec or "subject09") not in by:
+                raise InputError(f"sim:{spec}: unknown subject; use subject01..subject10")
+            params = by[spec or "subject09"]
+        rec = subjects.simulate(params, device)
+    if rec is not None and "single1" in set(rec.block) and rec.labelled:
+        m = fit_mapping(name, rec, device)
+        return m, {"method": m.name, "source": f"fitted on the single1 block of {uri}",
+                   "synthetic": bool(rec.synthetic)}
+    if device is None:
+        from ..device import FootInterface
+
+        device = FootInterface.default()
+    m = theoretical_kinematic(device)
+    return m, {"method": "kinematic", "source": "default: kinematic with the device's "
+                                                "theoretical workspace normalisation"}
