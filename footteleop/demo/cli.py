@@ -56,13 +56,11 @@ def _error(msg: str) -> int:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from ..viewer.thread import MAX_RATE_HZ
-
     demo = server = vt = None
     try:
         if args.screenshot and args.no_viewer:
             raise ConfigError("--screenshot needs the viewer: drop --no-viewer")
-        if not 0 < args.viewer_rate <= MAX_RATE_HZ:
+        if not 0 < args.viewer_rate <= 60.0:   # footteleop.viewer.thread.MAX_RATE_HZ
             raise ConfigError(f"--viewer-rate {args.viewer_rate:g}: must be in (0, 60] Hz")
         from .third_hand import DemoOptions, ThirdHand
 

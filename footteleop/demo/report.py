@@ -44,13 +44,19 @@ class ArmStats:
         self.step_s = np.zeros(n)
         self.violations = 0
         self.n = 0
-        self.q_last = np.asarray(arm.q_home, float).copy()
+        self.q_home = np.asarray(arm.q_home, float).copy()
+        self.q_last = self.q_home.copy()
+        self.excursion = np.zeros(len(self.q_home))   # max |q_i - q_home_i| so far, rad
+        self._d = np.zeros(len(self.q_home))
 
     def record(self, k: int, rcm_error: float, tip_error: float, q: np.ndarray, step_s: float):
         self.rcm[k], self.tip[k], self.step_s[k] = rcm_error, tip_error, step_s
         if (q < self.q_min).any() or (q > self.q_max).any():
             self.violations += 1
         self.q_last[:] = q
+        np.subtract(q, self.q_home, out=self._d)
+        np.abs(self._d, out=self._d)
+        np.maximum(self.excursion, self._d, out=self.excursion)
         self.n = k + 1
 
     def summary(self) -> dict:
@@ -61,6 +67,7 @@ class ArmStats:
             "tracking_error_mm": percentiles(self.tip[:n], 1e3),
             "joint_limit_violations": int(self.violations),
             "step_us": timing(self.step_s[:n]),
+            "max_joint_excursion_rad": float(self.excursion.max()),
             "final_q": [float(v) for v in self.q_last],
         }
 

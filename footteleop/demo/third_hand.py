@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConfigError, FootTeleopError, InputError, ModelError, RecordingError
+from ..errors import ConfigError, FootTeleopError, ModelError, RecordingError
 from .hand_arm import HandArm
 from .report import ArmStats, timing, worst
 
@@ -94,7 +94,8 @@ class ThirdHand:
                 raise
             except (ValueError, IndexError, KeyError, np.linalg.LinAlgError) as exc:
                 raise _wrap_fit_error(exc, rec, method) from None
-        self.model_source = opts.subject_model or "fitted on single1"
+        self.model_source = opts.subject_model or (
+            "fitted on single1" if "single1" in rec.blocks() else "fitted on all labelled samples")
         self._check_model(model, rec)
         self.pipeline = self._pipeline(model)
         self.dt = self.pipeline.dt
