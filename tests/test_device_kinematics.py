@@ -117,7 +117,8 @@ def test_readings_batch_equals_loop():
     loop = np.array([DEV.forces_from_pose(*p) for p in P])
     np.testing.assert_array_equal(F, loop)
     back = DEV.pose_from_forces_batch(F)
-    np.testing.assert_array_equal(back, np.array([DEV.pose_from_forces(f) for f in F]))
+    # the single form runs in Python floats (device/fast.py): equal to the batch row up to ~1 ulp
+    np.testing.assert_allclose(np.array([DEV.pose_from_forces(f) for f in F]), back, atol=1e-12, rtol=0)
     np.testing.assert_allclose(back, P, atol=1e-9, rtol=0)
 
 

@@ -79,13 +79,17 @@ def test_batches_equal_loops():
     F = DEV.forces_from_intent_batch(P)
     np.testing.assert_array_equal(F, np.array([DEV.forces_from_intent(*p) for p in P]))
     np.testing.assert_array_equal(DEV.saturate_batch(P), np.array([DEV.saturate(*p) for p in P]))
-    np.testing.assert_array_equal(DEV.pose_from_forces_batch(F), np.array([DEV.pose_from_forces(f) for f in F]))
+    # single forms run in Python floats (device/fast.py): batch row up to ~1 ulp, flags exactly
+    single = np.array([DEV.pose_from_forces(f) for f in F])
+    np.testing.assert_allclose(single, DEV.pose_from_forces_batch(F), atol=1e-12, rtol=0)
     M = DEV.modes_batch(F)
     for i, f in enumerate(F):
         m = DEV.modes(f)
         assert isinstance(m, ModeState)
-        for a, b in ((m.pose, M.pose[i]), (m.isometric, M.isometric[i]), (m.excess, M.excess[i])):
-            np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(m.pose, M.pose[i], atol=1e-12, rtol=0)
+        np.testing.assert_allclose(m.excess, M.excess[i], atol=1e-12, rtol=0)
+        np.testing.assert_array_equal(m.isometric, M.isometric[i])
+        np.testing.assert_array_equal(m.bottomed, M.bottomed[i])
 
 
 @settings(max_examples=100, deadline=None)

@@ -4,7 +4,8 @@
 """
 
 from .config import DeviceConfig
+from .fast import ModesScratch
 from .interface import FootInterface
 from .modes import ModeState
 
-__all__ = ["DeviceConfig", "FootInterface", "ModeState"]
+__all__ = ["DeviceConfig", "FootInterface", "ModeState", "ModesScratch"]

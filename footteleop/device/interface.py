@@ -21,6 +21,7 @@ from ..paths import robot_file
 from . import kinematics as kin
 from . import statics
 from .config import DeviceConfig
+from .fast import ModesScratch, SingleSample
 from .modes import ModeState, mode_state
 from .pitch import pitch_angle, pitch_forces
 from .saturation import project_to_reachable
@@ -55,6 +56,7 @@ class FootInterface:
         self.layout = kin.SymmetricLayout.detect(cfg.base_points, cfg.mobile_points)
         for a in (self.home_lengths, self.max_lengths, self.min_lengths, self.home_forces, self.bottom_forces):
             a.setflags(write=False)
+        self._single = SingleSample(self)  # float-only path of pose_from_forces / modes (fast.py)
 
     @classmethod
     def default(cls) -> "FootInterface":
@@ -250,12 +252,13 @@ class FootInterface:
         dL = np.clip((F[:, :6] - cfg.pretension) / cfg.k, -cfg.s0, cfg.travel)
         return self.home_lengths + dL
 
-    def pose_from_forces(self, forces) -> np.ndarray:
-        """(x, y, phi, theta) (4,) m, rad from readings (8,): Hooke (7) + FK + pitch (8)-(10)."""
-        F = self.check_forces(forces)
-        if F.ndim != 1:
-            raise ForceError(f"pose_from_forces: expected shape (8,), got {F.shape}; use pose_from_forces_batch")
-        return self.pose_from_forces_batch(F[None])[0]
+    def pose_from_forces(self, forces, out: np.ndarray | None = None) -> np.ndarray:
+        """(x, y, phi, theta) (4,) m, rad from readings (8,): Hooke (7) + FK + pitch (8)-(10).
+
+        Single-sample path in Python floats (fast.py, ~us per call); equals the
+        pose_from_forces_batch row to ~1 ulp. out: optional (4,) float64 array to write into.
+        """
+        return self._single.pose_from_forces(forces, out)
 
     def pose_from_forces_batch(self, forces) -> np.ndarray:
         """(n, 8) readings -> (n, 4) poses; identical to the loop over pose_from_forces."""
@@ -269,12 +272,13 @@ class FootInterface:
         out[:, 3] = pitch_angle(F[:, 6], F[:, 7], cfg.levers, cfg.k_pitch, cfg.theta_stop)
         return out
 
-    def modes(self, forces) -> ModeState:
-        """Elastic/isometric state per DOF from readings (8,) (see footteleop.device.modes)."""
-        F = self.check_forces(forces)
-        if F.ndim != 1:
-            raise ForceError(f"modes: expected shape (8,), got {F.shape}; use modes_batch")
-        return self.modes_batch(F[None])[0]
+    def modes(self, forces, out: ModesScratch | None = None) -> ModeState:
+        """Elastic/isometric state per DOF from readings (8,) (see footteleop.device.modes).
+
+        Single-sample path in Python floats (fast.py); equals the modes_batch row (flags exactly,
+        pose/excess to ~1 ulp). out: a ModesScratch to overwrite instead of allocating four arrays.
+        """
+        return self._single.modes(forces, out)
 
     def modes_batch(self, forces) -> ModeState:
         """(n, 8) readings -> ModeState with (n, 4) arrays; row i equals modes(forces[i])."""
