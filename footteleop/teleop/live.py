@@ -12,7 +12,11 @@ One iteration (docs/live.md)::
 The loop is **sample-driven**: a sample is stepped the moment it is received (latency = the
 pipeline's compute only), and a filler cycle runs when no sample arrived ``1.5 / rate_hz`` s after
 the last step (then every ``1 / rate_hz`` s). With a 1 kHz device this is one cycle per sample;
-with a 50 Hz replay the control still runs at 1 kHz between samples. A sample older than
+with a 50 Hz replay the control still runs at 1 kHz between samples. When samples are already
+waiting behind the one just read (the host fell behind: a pipeline step costs ~0.3-0.7 ms here),
+the newest wins: the older ones are recorded and feed the watchdog and the tare but are not
+stepped (``coalesced``), so latency stays bounded instead of a backlog growing (for UDP the
+backlog sits in the socket, where ``t_host`` cannot see it). A sample older than
 ``max_lag`` on arrival (the loop fell behind) is recorded and feeds the watchdog but is not
 stepped (``stale_skipped``), so latency stays bounded instead of a backlog growing.
 
@@ -45,13 +49,15 @@ LATENCY_RING = 1 << 17
 class LiveConfig:
     """Live-loop settings (SI). ``auto_engage``: None (operator only) or s of fresh stream after
     which the loop engages by itself (unattended tests). ``tare``: find f0 from a rest window at
-    start (0.5 s). ``max_lag``: s; older samples are not stepped. ``viewer_hz``: publish rate."""
+    start (0.5 s). ``max_lag``: s; older samples are not stepped. ``max_coalesce``: at most this many
+    waiting samples are skipped for the newest per cycle. ``viewer_hz``: publish rate."""
 
     watchdog_timeout: float = 0.050
     auto_engage: float | None = None
     tare: bool = True
     tare_window: float = 0.5
     max_lag: float = 0.020
+    max_coalesce: int = 64
     viewer_hz: float = 30.0
 
 
@@ -230,11 +236,13 @@ class LiveLoop:
         self._trips_seen = 0
         self._back_since: float | None = None
         self._t_last = -math.inf
+        self._fed = -math.inf
         self._last_forces: np.ndarray | None = None
         self._next_publish = 0.0
         self.latency = Ring()
         self.e2e = Ring()
         self.cycles = self.sample_steps = self.filler_steps = self.stale_skipped = 0
+        self.coalesced = 0
         self.engages = self.tares = 0
         self.t_first_device: float | None = None
         self.t_last_device: float | None = None
@@ -279,7 +287,25 @@ class LiveLoop:
                 deadline = last_step + (1.5 if after_sample else 1.0) * self.period
                 s = src.read(timeout=max(0.0, min(deadline, end) - now))
                 if s is not None:
-                    last_step = self._on_sample(s)
+                    # latest value wins: samples already waiting behind this one (the host fell
+                    # behind) are recorded and fed to the watchdog, only the newest is stepped
+                    batch = [s]
+                    for _ in range(self.config.max_coalesce):
+                        nxt = src.read(timeout=0.0)
+                        if nxt is None:
+                            break
+                        batch.append(nxt)
+                    if len(batch) > 1:
+                        # a backlog was received all at once after a host stall: its arrival
+                        # times are spread back by the device clock (anchored at the newest,
+                        # so no drift), so the stall of *this* process does not look like a
+                        # stream gap to the watchdog; a real gap is in the device clock too
+                        tn, dn = batch[-1].t_host, batch[-1].t_device
+                        for smp in batch[:-1]:
+                            est = min(smp.t_host, max(self._fed, tn - (dn - smp.t_device)))
+                            self._on_sample(smp, step=False, t_feed=est)
+                            self.coalesced += 1
+                    last_step = self._on_sample(batch[-1])
                     after_sample = True
                 elif getattr(src, "exhausted", False):
                     self.ended = "stream_end"
@@ -317,10 +343,12 @@ class LiveLoop:
             self.on_cycle(self, out, sample)
         return t_out
 
-    def _on_sample(self, s) -> float:
-        self.watchdog.feed(s.t_host)
+    def _on_sample(self, s, step: bool = True, t_feed: float | None = None) -> float:
+        t_feed = s.t_host if t_feed is None else t_feed
+        self.watchdog.feed(t_feed)
+        self._fed = t_feed
         if self._back_since is None:
-            self._back_since = s.t_host
+            self._back_since = t_feed
         self.n_samples += 1
         if self.t_first_device is None:
             self.t_first_device = s.t_device
@@ -329,7 +357,9 @@ class LiveLoop:
         self._last_forces = forces
         if self._tare is not None:
             self._tare_step(forces)
-        if time.perf_counter() - s.t_host > self.config.max_lag:
+        if not step:
+            t_step = time.perf_counter()
+        elif time.perf_counter() - s.t_host > self.config.max_lag:
             self.stale_skipped += 1
             t_step = time.perf_counter()
         else:
@@ -474,7 +504,8 @@ class LiveLoop:
             "end_to_end_latency_us": (_pct_us(self.e2e.values()) if self.send_time else None),
             "loop": {"rate_hz": self.rate_hz, "cycles": self.cycles,
                      "sample_steps": self.sample_steps, "filler_steps": self.filler_steps,
-                     "stale_skipped": self.stale_skipped, "engages": self.engages,
+                     "stale_skipped": self.stale_skipped, "coalesced": self.coalesced,
+                     "engages": self.engages,
                      "tares": self.tares, "engaged_at_end": self.engaged,
                      "auto_engage_s": self.config.auto_engage,
                      "duration_s": getattr(self, "duration", None), "ended": self.ended},

@@ -121,8 +121,8 @@ class Pipeline:
         if smoother is None:
             from ..trajectory import Smoother
 
-            smoother = Smoother(dofs=4, dt=self.dt, v_max=self.v_max, a_max=self.a_max,
-                                j_max=np.asarray(tr["j_max"], float), initial=self.r_home)
+            smoother = Smoother(4, self.dt, self.v_max, self.a_max,
+                                np.asarray(tr["j_max"], float), position=self.r_home)
         self.trajectory = TrajectoryStage(smoother, self.pconfig.velocity_interface)
         self.q_min, self.q_max = self.arm.q_min, self.arm.q_max
         self.qd_step = self.arm.v_max * self.dt                 # rad per cycle at v_max
@@ -279,7 +279,8 @@ class Pipeline:
         ``t`` (n,) s (default: one sample per control cycle). Each control cycle at
         t_k = t_0 + k / rate_hz gets the newest sample with time <= t_k, once (zero-order hold:
         between samples the cycle runs with ``forces=None``). ``engage``: close the clutch as
-        soon as the stream is there. Returns per-cycle arrays and the report.
+        soon as the stream is there, and again after an input loss (the recording's breaks between
+        blocks are gaps in the stream). Returns per-cycle arrays and the report.
         """
         from ..recording import Recording, read_recording
 
@@ -303,22 +304,31 @@ class Pipeline:
         ok = first < n_cyc
         arrive[first[ok]] = np.nonzero(ok)[0]          # newest sample wins if several arrive
         res = RunResult.allocate(n_cyc, len(self.arm.q_home)) if record else None
+        jl0, vl0 = self.joint_limit_violations, self.velocity_limit_violations
         for k in range(n_cyc):
             i = arrive[k]
             o = self.step(F[i] if i >= 0 else None, float(tk[k]))
-            if engage and o.reason == "disengaged" and not o.engaged:
-                self.engage()
+            if engage and (o.reason == "disengaged" or o.reason == "input_loss"):
+                self.engage()          # an operator who (re-)engages as soon as the stream allows
             if res is not None:
                 res.record(k, o, i >= 0)
+                res.cycle_s[k] = self._cycle[self._ring_pos - 1]
         if res is not None:
-            res.report = self.report()
             res.t = tk
+            rejected = sum(v for k, v in self.guard.faults.items() if not k.startswith("stage:"))
+            res.report = summary(
+                n_samples=self.guard.accepted + rejected, cycles=n_cyc, mapping=self.mapping.name,
+                rcm=res.rcm_error, tip=res.tip_error, cycle_s=res.cycle_s,
+                jl=self.joint_limit_violations - jl0, vl=self.velocity_limit_violations - vl0,
+                faults=self.guard.faults, holds=self.command.clutch.holds,
+                synthetic=self._synthetic())
         return res
 
 
 class RunResult:
     """Per-cycle arrays of a replay: t, q, dq, r_target, r, dr, rcm_error, tip_error (m),
-    hold (bool), reason (str), fresh (bool: a new sample arrived), plus ``report``."""
+    hold (bool), reason (str), fresh (bool: a new sample arrived), cycle_s (s, the step's
+    perf_counter time), plus ``report`` (over every cycle of the run)."""
 
     @classmethod
     def allocate(cls, n: int, nq: int) -> "RunResult":
@@ -331,6 +341,7 @@ class RunResult:
         r.hold = np.zeros(n, bool)
         r.reason = np.empty(n, object)
         r.fresh = np.zeros(n, bool)
+        r.cycle_s = np.zeros(n)
         r.report = {}
         return r
 
