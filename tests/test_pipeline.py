@@ -215,3 +215,15 @@ def test_run_holds_samples_between_arrivals_and_reports(parts):
     snap = p.snapshot()
     snap["q"][:] = 99.0
     assert not np.any(p.out.q == 99.0)              # a copy: the viewer cannot disturb the loop
+
+
+def test_modes_stage_equals_device_modes_on_a_replay(parts):
+    from footteleop.teleop import ModesStage
+
+    dev = parts[0]
+    F = subject9().forces[::3]
+    iso, ex = ModesStage(dev).batch(F)
+    ref = dev.modes_batch(F)
+    assert ref.isometric.any(axis=0).all()           # every DOF visits isometric mode
+    assert np.array_equal(iso, ref.isometric)
+    assert np.allclose(ex, ref.excess, rtol=0, atol=1e-9)

@@ -76,57 +76,38 @@ class MappingStage:
 
 
 class ModesStage:
-    """Elastic/isometric state per foot DOF from the device model (footteleop.device.modes).
+    """Elastic/isometric state per foot DOF from the device model (``device.modes``).
 
-    The device's own formula (``footteleop.device.modes.mode_state``), with two shortcuts that
-    keep the common case cheap on the 1 kHz path:
-
-    * no spring bottomed (``f_i < f_0i + k_i travel - bottom_tolerance`` for i = 1..6): x, y,
-      phi are elastic and their excess is 0, whatever the pose, so the pose is not computed;
-      only the pitch terms (``pitch_excess``, the stop test) are evaluated;
-    * a spring bottomed: the pose for the length Jacobian comes from the closed-form forward
-      kinematics (eq. (5) analogue) without the device's least-squares refinement, then
-      ``mode_state`` runs on it. The refinement moves the pose by micrometres; the Jacobian,
-      hence the excess, changes by far less than the sensor noise (tested against
-      ``device.modes_batch`` on a replay).
-
-    A geometry without a closed form falls back to ``device.modes``.
+    One shortcut keeps the common case cheap on the 1 kHz path: with no spring bottomed
+    (``f_i < f_0i + k_i travel - bottom_tolerance`` for i = 1..6), x, y and phi are elastic and
+    their excess is 0 whatever the pose (``modes.mode_state``: the excess sums over bottomed
+    springs only), so the pose (the forward kinematics) is not needed; only the pitch terms
+    (``pitch_excess``, the stop test, eqs. (8)-(10)) are evaluated, as in ``mode_state``.
+    Otherwise ``device.modes(f, out=scratch)`` (its single-sample path) runs. Equal to
+    ``device.modes_batch`` row by row (tested on a replay).
     """
 
     def __init__(self, device):
-        from ..device import kinematics as kin
-        from ..device import pitch
+        from ..device.fast import ModesScratch
 
         self.device = device
         cfg = device.config
-        self._cfg = cfg
-        self._kin, self._pitch = kin, pitch
         self._bottom = np.asarray(device.bottom_forces, float) - cfg.bottom_tolerance
-        self._levers = cfg.levers
-        self._kp = cfg.k_pitch
-        self._stop = cfg.theta_stop
+        self._levers = (float(cfg.levers[0]), float(cfg.levers[1]))
+        self._kp = (float(cfg.k_pitch[0]), float(cfg.k_pitch[1]))
+        self._stop = float(cfg.theta_stop)
         self._tol_m = cfg.bottom_tolerance * min(cfg.levers)
-        self._F = np.zeros((1, 8))
+        self._scratch = ModesScratch()
+        self._cmp = np.zeros(6, dtype=bool)
         self.isometric = np.zeros(4, dtype=bool)
         self.excess = np.zeros(4)
 
     def step(self, forces):
         f = forces
         iso, ex = self.isometric, self.excess
-        if np.any(f[:6] >= self._bottom) or self.device.layout is None:
-            if self.device.layout is None:
-                ms = self.device.modes(f)
-            else:
-                from ..device.modes import mode_state
-
-                F = self._F
-                F[0] = f
-                L = self.device.lengths_from_forces(F)
-                X = self._kin.forward_closed(self.device.layout, L)
-                P = np.empty((1, 4))
-                P[:, :3] = X
-                P[:, 3] = self._pitch.pitch_angle(f[6], f[7], self._levers, self._kp, self._stop)
-                ms = mode_state(self._cfg, F, P)[0]
+        np.greater_equal(f[:6], self._bottom, out=self._cmp)
+        if self._cmp.any():
+            ms = self.device.modes(f, out=self._scratch)
             iso[:] = ms.isometric
             ex[:] = ms.excess
             return iso, ex
