@@ -8,6 +8,7 @@ One iteration (docs/live.md)::
     none by the deadline:  pipeline.step(None, t)   # zero-order hold; keeps the law/Ruckig/IK at
                                                     # the control rate when the input is slower
     supervise: watchdog.check(now) -> hold (disengage) + alert; keys / auto-engage; viewer
+    joint command out: q_cmd = the pipeline's q while engaged, frozen while held
 
 The loop is **sample-driven**: a sample is stepped the moment it is received (latency = the
 pipeline's compute only), and a filler cycle runs when no sample arrived ``1.5 / rate_hz`` s after
@@ -249,6 +250,8 @@ class LiveLoop:
         self.n_samples = 0
         self.ended = ""
         self.out = None
+        #: the joint command out (rad), see _command
+        self.q_cmd: np.ndarray | None = None
         self.t0 = time.perf_counter()
         if self.config.tare:
             self.request_tare()
@@ -329,6 +332,7 @@ class LiveLoop:
 
     def _step(self, forces, sample) -> float:
         out = self.pipeline.step(forces, self._t(time.perf_counter()))
+        self._command(out.q)
         t_out = time.perf_counter()          # the joint command is out
         self.out = out
         self.cycles += 1
@@ -367,6 +371,24 @@ class LiveLoop:
         if self.recorder is not None:
             self.recorder.write(s.t_device, forces)
         return t_step
+
+    def _command(self, q) -> None:
+        """The joint command out, ``q_cmd``: frozen while the loop holds (not engaged: start,
+        watchdog trip, tare, operator hold), so the arm does not move at all, even while the
+        pipeline's IK still converges in the nullspace about a held RCM target; after an
+        engage it slews to the pipeline's q at most ``qd_step`` (v_max dt) per cycle."""
+        if self.q_cmd is None:
+            self.q_cmd = np.array(q, float)
+            self._dq = np.zeros_like(self.q_cmd)
+            step = getattr(self.pipeline, "qd_step", None)
+            self._qd_step = np.full(self.q_cmd.shape, np.inf) if step is None else \
+                np.asarray(step, float)
+            return
+        if not self.engaged:
+            return
+        np.subtract(q, self.q_cmd, out=self._dq)
+        np.clip(self._dq, -self._qd_step, self._qd_step, out=self._dq)
+        self.q_cmd += self._dq
 
     # ---------------------------------------------------------------- tare, clutch, keys
     def _tare_step(self, forces) -> None:

@@ -1,0 +1,100 @@
+"""Shared helpers for the live-loop tests: force profiles, a hand-rolled UDP device, loop runner.
+
+All forces are synthetic (the device model's readings at given poses).
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import numpy as np
+
+from footteleop.input.pacing import sleep_until
+from footteleop.input.wire import encode_datagram
+
+
+def profile(dev, segments, rate=1000.0):
+    """(t, forces) at ``rate``: ``segments`` = [(seconds, (x, y, phi, theta)), ...]; each pose is
+    reached by a linear ramp of the forces over the segment's first half, then held."""
+    F = []
+    cur = np.asarray(dev.forces_from_pose(0.0, 0.0, 0.0, 0.0), float)
+    for dur, pose in segments:
+        tgt = np.asarray(dev.forces_from_pose(*pose), float)
+        n = int(round(dur * rate))
+        ramp = max(1, n // 2)
+        a = np.minimum(np.arange(1, n + 1) / ramp, 1.0)[:, None]
+        F.append(cur + a * (tgt - cur))
+        cur = tgt
+    F = np.vstack(F)
+    return np.arange(len(F)) / rate, F
+
+
+def free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+class Trace:
+    """on_cycle callback: per cycle (t_host, joint command out q_cmd, reason, engaged, fresh
+    sample?, RCM target r_target)."""
+
+    def __init__(self):
+        self.rows = []
+
+    def __call__(self, loop, out, sample):
+        self.rows.append((time.perf_counter(), loop.q_cmd.copy(), out.reason, loop.engaged,
+                          sample is not None, out.r_target.copy()))
+
+    def q(self):
+        return np.array([r[1] for r in self.rows])
+
+    def t(self):
+        return np.array([r[0] for r in self.rows])
+
+    def r_target(self):
+        return np.array([r[5] for r in self.rows])
+
+    def reasons(self):
+        return np.array([r[2] for r in self.rows], dtype=object)
+
+
+class RawUdpDevice(threading.Thread):
+    """Sends ``frames`` (a list of bytes, or of (t_offset s, bytes)) to 127.0.0.1:port, plain
+    ones ``rate`` per second (absolute deadlines). ``marks`` records perf_counter at chosen
+    frame indices."""
+
+    def __init__(self, port, frames, rate=1000.0, marks=()):
+        super().__init__(daemon=True)
+        self.port, self.frames, self.rate = port, frames, rate
+        self.marks = {k: None for k in marks}
+
+    def run(self):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        t0 = time.perf_counter()
+        for k, fr in enumerate(self.frames):
+            if isinstance(fr, tuple):
+                dt, fr = fr
+            else:
+                dt = k / self.rate
+            sleep_until(t0 + dt, 0.0)
+            if k in self.marks:
+                self.marks[k] = time.perf_counter()
+            s.sendto(fr, ("127.0.0.1", self.port))
+        s.close()
+
+
+def datagrams(F, seq0=0, rate=1000.0):
+    return [encode_datagram(seq0 + k, int(k * 1e6 / rate), f) for k, f in enumerate(F)]
+
+
+def run_in_thread(loop, duration):
+    box = {}
+    th = threading.Thread(target=lambda: box.setdefault("report", loop.run(duration)),
+                          daemon=True)
+    th.start()
+    return th, box

@@ -1,0 +1,233 @@
+"""Live loop end to end over real transports: emulator -> UDP / pty -> LiveLoop -> Pipeline.
+
+Synthetic forces (the device model's readings). Latency is printed, never asserted.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import time
+
+import numpy as np
+import pytest
+
+from footteleop.device import FootInterface
+from footteleop.input import open_input
+from footteleop.input.emulator import Emulator
+from footteleop.input.wire import encode_datagram
+from footteleop.teleop import Pipeline
+from footteleop.teleop.live import KeyReader, LiveConfig, LiveLoop, theoretical_kinematic
+
+from _live_helpers import RawUdpDevice, Trace, datagrams, free_udp_port, profile, run_in_thread
+
+X = 0.6 * 0.02          # 60 % of the x workspace: well outside the 30 % zero band
+DRIVE = [(0.9, (0, 0, 0, 0)), (0.8, (X, 0, 0, 0)), (0.7, (X, 0, 0, 0))]
+
+
+@pytest.fixture(scope="module")
+def dev():
+    return FootInterface.default()
+
+
+@pytest.fixture(scope="module")
+def scene():
+    from footteleop.robot import load_scene
+
+    return load_scene()
+
+
+def make_pipeline(dev, scene):
+    return Pipeline(theoretical_kinematic(dev), device=dev, scene=scene, sample_hz=1000.0)
+
+
+def moved(q):
+    return float(np.abs(q[-1] - q[0]).max())
+
+
+def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
+    t, F = profile(dev, DRIVE)
+    with open_input("udp://127.0.0.1:0") as src:
+        em = Emulator(t, F, f"udp://127.0.0.1:{src.address[1]}", rate=1000.0, spin=0.0)
+        tr = Trace()
+        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1),
+                        send_time=lambda td: em.send_time(td), on_cycle=tr)
+        em.start()
+        th, box = run_in_thread(loop, 30.0)
+        em.wait(10)
+        time.sleep(0.3)                      # drain, and let the watchdog see the end
+        loop.stop()
+        th.join(10)
+        em.stop()
+    rep = box["report"]
+    print("\nUDP 1 kHz latency (host receive -> joint command) us:", rep["latency_us"],
+          "\n  emulator send -> joint command us:", rep["end_to_end_latency_us"])
+    assert em.sent == len(t)
+    assert rep["input"]["received"] == len(t)
+    assert rep["input"]["lost"] == 0 and rep["input"]["rejected"] == 0
+    assert rep["latency_us"]["n"] + rep["loop"]["stale_skipped"] + rep["loop"]["coalesced"] == len(t)
+    print("  watchdog trips", rep["watchdog_trips"], "coalesced", rep["loop"]["coalesced"])
+    # the stream ends 0.3 s before the loop: one trip; a host stall may add re-engaged ones
+    assert rep["watchdog_trips"] >= 1 and rep["loop"]["engages"] == rep["watchdog_trips"]
+    assert rep["loop"]["tares"] == 1
+    assert 900 < rep["input"]["rate_hz"] < 1100
+    assert moved(tr.q()) > 0.05          # the pan follows the 60 % right push
+    assert "pipeline" in rep and rep["pipeline"]["faults"] == {}
+
+
+@pytest.mark.parametrize("fmt", ["binary", "ascii"])
+def test_pty_serial_1khz_drives_the_arm(dev, scene, fmt):
+    t, F = profile(dev, DRIVE)
+    em = Emulator(t, F, "pty", rate=1000.0, spin=0.0, format=fmt)
+    em.start()
+    try:
+        with open_input(f"serial://{em.path}?format={fmt}") as src:
+            tr = Trace()
+            loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1),
+                            on_cycle=tr)
+            th, box = run_in_thread(loop, t[-1] + 0.5)
+            em.wait(10)
+            th.join(10)
+    finally:
+        em.stop()
+    rep = box["report"]
+    print(f"\npty {fmt} 1 kHz latency (host receive -> joint command) us:", rep["latency_us"],
+          "input:", {k: rep["input"][k] for k in ("received", "rejected", "lost")})
+    # a device never blocks: frames that found the pty full are dropped by the emulator (as a
+    # UART would) and show up as loss; whatever it wrote arrives, except the few frames
+    # written before the host opened the port (opening discards them, like a real UART)
+    print("  emulator sent", em.sent, "dropped (pty full)", em.dropped)
+    assert em.sent + em.dropped == len(t)
+    assert rep["input"]["received"] >= em.sent - 20
+    assert rep["input"]["received"] + rep["input"]["lost"] >= len(t) - 20
+    assert moved(tr.q()) > 0.05
+
+
+def test_watchdog_holds_and_restarted_stream_waits_for_the_operator(dev, scene):
+    """Stream stops -> trip, arm held; a new stream (device restarted, another foot pose)
+    does not move the arm until the operator's key re-engages; then the foot drives again."""
+    t1, F1 = profile(dev, DRIVE)
+    # second stream: starts at the pose the first ended in, then the foot goes left
+    t2, F2 = profile(dev, [(0.001, (X, 0, 0, 0)), (0.6, (X, 0, 0, 0)), (1.2, (-X, 0, 0, 0))])
+    r, w = os.pipe()
+    keys = KeyReader(fd=r).start()
+    with open_input("udp://127.0.0.1:0") as src:
+        to = f"udp://127.0.0.1:{src.address[1]}"
+        tr = Trace()
+        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(), keys=keys, on_cycle=tr)
+        th, box = run_in_thread(loop, 30.0)
+        em = Emulator(t1, F1, to, rate=1000.0, spin=0.0).start()
+        time.sleep(0.6)
+        os.write(w, b"c")                    # operator engages after the tare (0.5 s rest)
+        em.wait(10)
+        em.stop()
+        t_stop = time.perf_counter()
+        time.sleep(0.5)                      # stream gone: the watchdog trips (50 ms)
+        em2 = Emulator(t2, F2, to, rate=1000.0, spin=0.0).start()
+        time.sleep(0.55)                     # stream back, foot still at X: no key yet
+        t_key = time.perf_counter()
+        os.write(w, b"\n")                   # Enter: re-engage
+        em2.wait(10)
+        loop.stop()                          # before the end of stream 2 trips it again
+        th.join(10)
+        em2.stop()
+    keys.stop()
+    os.close(r)
+    os.close(w)
+    rep = box["report"]
+    T, Q, R = tr.t(), tr.q(), tr.reasons()
+    assert rep["watchdog_trips"] == 1
+    assert rep["loop"]["engages"] == 2
+    assert rep["input"]["restarts"] == 1
+    # the arm had moved under the first stream
+    i_stop = np.searchsorted(T, t_stop)
+    assert np.abs(Q[i_stop] - Q[0]).max() > 0.05
+    # from the trip (<= 60 ms after the last sample) to the key: joint command unchanged
+    i_trip = np.searchsorted(T, t_stop + 0.06)
+    i_key = np.searchsorted(T, t_key)
+    held = Q[i_trip:i_key]
+    assert len(held) > 500
+    assert np.abs(held - held[0]).max() < 1e-9
+    assert set(R[i_trip:i_key]) <= {"disengaged"}
+    # after the key the foot (going left) drives the arm again
+    assert np.abs(Q[-1] - Q[i_key]).max() > 0.05
+
+
+def test_bad_frames_never_move_the_arm_and_are_counted(dev, scene):
+    """Steady drive, then every valid frame is followed by a bad one: garbage, bad CRC, NaN,
+    wrong channel count, a duplicate, a late one, an out-of-range reading. The bad ones carry
+    a far-left foot (they would move the arm if they got through)."""
+    t, F = profile(dev, DRIVE + [(1.0, (X, 0, 0, 0))])
+    frames = datagrams(F)
+    n_valid = len(frames)
+    far = np.asarray(dev.forces_from_pose(-0.02, 0, 0, 0), float)
+    k0 = int(2.5 * 1000)                                   # injection starts at 2.5 s (steady)
+    rng = np.random.default_rng(6)
+    bad_kinds = ["garbage", "bad_crc", "non_finite", "bad_channel_count", "duplicated",
+                 "reordered", "range"]
+    out, expect = [], {k: 0 for k in bad_kinds}
+    for k, fr in enumerate(frames):
+        out.append((k / 1000.0, fr))
+        if k < k0 or k >= n_valid - 20:
+            continue
+        kind = bad_kinds[k % len(bad_kinds)]
+        expect[kind] += 1
+        if kind == "garbage":
+            out.append((k / 1000.0 + 3e-4, bytes(rng.integers(0, 256, int(rng.integers(1, 100)), dtype=np.uint8))))
+        elif kind == "bad_crc":
+            d = bytearray(encode_datagram(k + 1, k * 1000, far))
+            d[-1] ^= 0x5A
+            out.append((k / 1000.0 + 3e-4, bytes(d)))
+        elif kind == "non_finite":
+            out.append((k / 1000.0 + 3e-4,
+                        encode_datagram(k + 1, k * 1000, np.r_[far[:7], np.nan])))
+        elif kind == "bad_channel_count":
+            head = struct.pack("<2sBBII", b"FT", 1, 7, k + 1, k * 1000)
+            body = head + struct.pack("<7f", *far[:7])
+            import zlib
+
+            out.append((k / 1000.0 + 3e-4, body + struct.pack("<I", zlib.crc32(body))))
+        elif kind == "duplicated":
+            out.append((k / 1000.0 + 3e-4, encode_datagram(k, k * 1000, far)))
+        elif kind == "reordered":
+            out.append((k / 1000.0 + 3e-4,                            # late, seen before
+                        encode_datagram(k - 3, (k - 3) * 1000, far)))
+        elif kind == "range":
+            # a valid datagram, next in sequence, with a reading beyond the load cells' range:
+            # the input accepts it, the pipeline's guard must not
+            out[-1] = (k / 1000.0, encode_datagram(k, k * 1000, np.r_[far[:7], 500.0]))
+    with open_input("udp://127.0.0.1:0") as src:
+        tr = Trace()
+        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1),
+                        on_cycle=tr)
+        th, box = run_in_thread(loop, 30.0)
+        i_first = next(i for i, (_, fr) in enumerate(out) if fr == frames[k0])
+        marks = RawUdpDevice(src.address[1], out, marks=[i_first])
+        marks.start()
+        marks.join(10)
+        time.sleep(0.3)
+        loop.stop()
+        th.join(10)
+    rep = box["report"]
+    reasons = rep["input"]["reasons"]
+    T, Q = tr.t(), tr.q()
+    i0 = np.searchsorted(T, marks.marks[i_first])
+    RT = tr.r_target()
+    assert np.abs(Q[i0] - Q[0]).max() > 0.05               # it was driving before
+    # ... and nothing bad moved it: the RCM target stays put (a far-left frame that got
+    # through would swing the pan by ~0.3 rad); q only finishes the IK's slow convergence
+    assert np.abs(RT[i0:] - RT[i0]).max() < 1e-9
+    assert np.abs(Q[i0:] - Q[i0]).max() < 5e-3
+    assert rep["input"]["lost"] == 0
+    assert reasons.get("bad_crc", 0) == expect["bad_crc"]
+    assert reasons.get("non_finite", 0) == expect["non_finite"]
+    assert reasons.get("bad_channel_count", 0) == expect["bad_channel_count"]
+    assert reasons.get("duplicated", 0) + reasons.get("reordered", 0) == \
+        expect["duplicated"] + expect["reordered"]
+    assert reasons.get("bad_length", 0) + reasons.get("bad_magic", 0) + \
+        reasons.get("bad_crc", 0) - expect["bad_crc"] >= expect["garbage"] - 1
+    # out-of-range readings pass the wire checks; those the loop stepped (not coalesced behind
+    # a newer sample) were refused by the pipeline's guard
+    assert 0 < rep["pipeline"]["faults"].get("range", 0) <= expect["range"]
+    assert rep["input"]["received"] == n_valid
+    assert rep["watchdog_trips"] == 1                      # the end of the stream only
