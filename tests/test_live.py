@@ -19,7 +19,7 @@ from footteleop.input.wire import encode_datagram
 from footteleop.teleop import Pipeline
 from footteleop.teleop.live import KeyReader, LiveConfig, LiveLoop, theoretical_kinematic
 
-from _live_helpers import RawUdpDevice, Trace, datagrams, free_udp_port, profile, run_in_thread
+from test_live_helpers import RawUdpDevice, Trace, datagrams, free_udp_port, profile, run_in_thread
 
 X = 0.6 * 0.02          # 60 % of the x workspace: well outside the 30 % zero band
 DRIVE = [(0.9, (0, 0, 0, 0)), (0.8, (X, 0, 0, 0)), (0.7, (X, 0, 0, 0))]
