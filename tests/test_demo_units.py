@@ -94,3 +94,25 @@ def test_ctrl_c_in_the_loop_gives_a_partial_report(scene):
     assert r["interrupted"] is True
     assert 0 < r["cycles"] < 2001
     assert r["per_arm"]["left"]["rcm_error_mm"]["max"] is not None
+
+
+def test_replay_re_engages_after_a_gap_in_the_recording(scene, tmp_path):
+    """The cohort's recordings pause 30 s between blocks: the input-loss hold latches, and the
+    replayed operator must engage again when samples resume, or the foot arm stays still."""
+    from footteleop.device import FootInterface
+    from footteleop.mapping import fit_mapping
+    from footteleop.paths import resolve_recording
+    from footteleop.recording import read_recording, write_recording
+
+    rec = read_recording(resolve_recording("subject09.csv"))
+    fit_mapping("ridge", rec, FootInterface.default()).save(tmp_path / "model.json")
+    cut = rec.subset((rec.t < 12.0) | ((rec.t > 13.0) & (rec.t < 22.0)))
+    write_recording(tmp_path / "gap.csv", cut)
+    demo = ThirdHand(DemoOptions(str(tmp_path / "gap.csv"), speed=0.0,
+                                 subject_model=str(tmp_path / "model.json")), scene=scene)
+    r = demo.run()
+    foot = r["per_arm"]["foot"]["pipeline"]
+    assert foot["holds"]["input_loss"] == 1
+    assert foot["engages"] == 2
+    assert r["subject_model"] == str(tmp_path / "model.json")
+    assert r["mapping"] == "ridge"

@@ -27,6 +27,9 @@ from ..errors import ConfigError, FootTeleopError, ModelError, RecordingError
 from .hand_arm import HandArm
 from .report import ArmStats, timing, worst
 
+#: hold reasons the replay lifts by engaging the clutch when a sample arrives
+REENGAGE = ("disengaged", "input_loss")
+
 
 @dataclass
 class DemoOptions:
@@ -207,7 +210,7 @@ class ThirdHand:
         cycle = np.zeros(n_cyc)
         period = 1.0 / publish_hz
         last_pub = -math.inf
-        samples, last_i, lag_max, k_done = 0, -1, 0.0, 0
+        samples, last_i, lag_max, k_done, engages, driving = 0, -1, 0.0, 0, 0, 0
         interrupted = False
         perf, sleep = time.perf_counter, time.sleep
         wall0 = perf()
@@ -220,8 +223,13 @@ class ThirdHand:
                     samples += 1
                     last_i = i
                 o = pipe.step(F[i] if i >= 0 else None, t)
-                if o.reason == "disengaged" and not o.engaged:
-                    pipe.engage()                      # as Pipeline.run(engage=True)
+                if i >= 0 and o.reason in REENGAGE:
+                    # the replayed operator closes the clutch as soon as the stream is there,
+                    # and again after the recording's 30 s breaks between blocks (an input
+                    # loss latches until an explicit engage: footteleop.command.clutch)
+                    engages += pipe.engage()
+                elif not o.reason:
+                    driving += 1
                 c1 = perf()
                 foot.record(k, o.rcm_error, o.tip_error, o.q, c1 - c0)
                 poses = self.hands.poses(t - ts[0])
@@ -250,6 +258,7 @@ class ThirdHand:
         if publish is not None and k_done:
             publish(self.viewer_state(last_i))         # the final state, whatever the rate
         self.final_t = float(tk[k_done - 1]) if k_done else float(ts[0])
+        self.engages, self.driving_s = int(engages), driving * dt
         return self.report(stats, cycle[:k_done], samples, k_done, wall, lag_max, interrupted)
 
     # ------------------------------------------------------------------ report
@@ -261,6 +270,7 @@ class ThirdHand:
             "joint_limit_violations": pr["joint_limit_violations"],
             "velocity_limit_violations": pr["velocity_limit_violations"],
             "faults": pr["faults"], "holds": pr["holds"],
+            "engages": self.engages, "driving_s": float(self.driving_s),
         }
         for h in self.hand_arms:
             per_arm[h.name]["smoother_errors"] = int(h.smoother.errors)
