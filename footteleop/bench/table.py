@@ -66,9 +66,14 @@ LATENCY_ORDER = ["floor_us", "cycle_us", "cycle_unpaced_us", "scene_cycle_us", "
 def _pair_cells(name: str, row: dict, unit: str) -> list[str]:
     if "na" in row or "error" in row:
         return row_cells(name, row)
-    note = row.get("note", "")
-    return [name, f"ours {fmt(row.get('ours'), 2)}", f"paper {fmt(row.get('paper'), 2)}", "",
-            "", f"{unit}; {note}".strip("; ")]
+    if name == "step_delay_ms":
+        note = (f"tool tip; command law output (before Ruckig): ours {fmt(row.get('command_ours'), 0)},"
+                f" paper {fmt(row.get('command_paper'), 0)} ms")
+    else:
+        note = (f"tip held still at the step target; at home (zero band): ours "
+                f"{fmt(row.get('at_home_ours'), 2)}, paper {fmt(row.get('at_home_paper'), 2)}")
+    return [name, f"ours {fmt(row.get('ours'), 1)}", f"paper {fmt(row.get('paper'), 1)}", "",
+            "", f"{unit}; {note}"]
 
 
 def latency_lines(result: dict) -> list[str]:
