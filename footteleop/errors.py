@@ -56,3 +56,7 @@ class ViewerError(FootTeleopError):
 
 class BrowserError(ViewerError):
     """Headless chromium is absent, failed to start, or timed out rendering a page."""
+
+
+class CalibrationError(FootTeleopError):
+    """The calibration session could not complete (stream ended, stalled, or too few movements)."""

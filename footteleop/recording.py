@@ -158,6 +158,10 @@ class _Parser:
         self.index: dict[str, int] = {}
         self.ncols = 0
         self.last_t = -math.inf
+        #: a final line without newline that does not parse (a capture cut by a crash or power
+        #: loss mid-row) is dropped, not fatal: the rows before it are intact. Reported here.
+        self.torn_tail = False
+        self._unterminated = False
 
     def fail(self, lineno: int | None, fault: str) -> RecordingError:
         where = f"{self.path}:{lineno}" if lineno else f"{self.path}"
@@ -178,6 +182,7 @@ class _Parser:
                     line = raw.decode("utf-8")
                 except UnicodeDecodeError:
                     raise self.fail(lineno, "not UTF-8 text: not a CSV recording") from None
+                self._unterminated = not raw.endswith(b"\n")
                 yield lineno, line.strip()
 
     def header(self, lineno: int, line: str) -> None:
@@ -251,8 +256,15 @@ class _Parser:
                 self.header(lineno, line)
                 have_header = True
                 continue
+            try:
+                sample = self.row(lineno, line)
+            except RecordingError:
+                if self._unterminated and nrows > 0:
+                    self.torn_tail = True  # last line, cut mid-row: keep what came before
+                    continue
+                raise
             nrows += 1
-            yield self.row(lineno, line)
+            yield sample
         if last == 0:
             raise self.fail(None, "empty file")
         if not have_header:
@@ -301,7 +313,7 @@ def read_recording(path: str | os.PathLike) -> Recording:
         block=np.array([r.block for r in rows], dtype=object),
         trial=np.array([r.trial for r in rows], dtype=int),
         target=np.array([r.target for r in rows], dtype=object),
-        meta=dict(parser.meta),
+        meta={**parser.meta, **({"torn_last_row": "dropped"} if parser.torn_tail else {})},
         path=parser.path,
     )
 

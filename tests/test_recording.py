@@ -131,3 +131,25 @@ def test_binary_empty_absent(tmp_path):
     utf.write_bytes(HEADER.encode() + b"\n0,1,2,3,4,5,6,7,8,single1,,home\xe9\n")
     with pytest.raises(RecordingError, match=r"latin.csv:2: not UTF-8"):
         read_recording(utf)
+
+
+def test_torn_last_row_of_a_cut_capture_is_dropped_not_fatal(tmp_path):
+    """A capture cut mid-row (crash, power loss) keeps every complete row before the cut."""
+    from footteleop.recording import RecordingWriter, read_recording
+
+    p = tmp_path / "cut.csv"
+    with RecordingWriter(p, {"subject": "s"}) as w:
+        for k in range(5):
+            w.write(0.02 * k, [5.6] * 6 + [0.0, 0.0])
+    text = p.read_text()
+    p.write_text(text + "0.100000,5.6000,5.6")  # the torn row: no newline, too few fields
+    rec = read_recording(p)
+    assert len(rec) == 5 and rec.meta["torn_last_row"] == "dropped"
+    # the same damage in the middle of a file is still an error that names the line
+    p.write_text(text.replace("0.040000", "0.04x", 1))
+    import pytest
+
+    from footteleop.errors import RecordingError
+
+    with pytest.raises(RecordingError, match=r"cut\.csv:\d+"):
+        read_recording(p)

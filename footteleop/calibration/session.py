@@ -23,16 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..directions import HOME
-from ..errors import FootTeleopError
+from ..errors import CalibrationError  # noqa: F401  (re-exported)
 from ..recording import Recording
 from .schedule import DIRECTION_NAMES, Timing, cue_plan
-
-
-class CalibrationError(FootTeleopError):
-    """The calibration session could not complete (stream ended, stalled, or too few movements).
-
-    Local to footteleop.calibration until the lead moves it into footteleop/errors.py.
-    """
 
 
 @dataclass
