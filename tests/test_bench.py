@@ -100,7 +100,7 @@ def test_goals_are_unknown_without_numbers_and_judged_with_them():
 
 def _finite_rows(rows: dict) -> None:
     for name, row in rows.items():
-        assert "error" not in row, (name, row)
+        assert "error" not in row and "na" not in row, (name, row)
         if "median" in row:
             assert row["n"] > 0, name
             assert all(math.isfinite(row[k]) and row[k] > 0 for k in ("median", "p99", "max")), name
@@ -114,14 +114,34 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
     assert "floor_us" in out and "goals:" in out and "machine" in out
     res = json.loads(path.read_text())
     assert res["machine"]["cores"] >= 1 and res["machine"]["versions"]["pinocchio"]
-    _finite_rows(res["rows"])
-    assert "median" in res["rows"]["floor_us"] and "median" in res["rows"]["peer_pink_us"]
+    rows = res["rows"]
+    _finite_rows(rows)
+    for name in ("floor_us", "cycle_us", "cycle_unpaced_us", "scene_cycle_us", "ik_us",
+                 "peer_pink_us", "hil_udp_us"):
+        assert rows[name]["n"] > 0, name
+    # the full cycle contains the floor's work, and the scene contains the foot cycle's
+    assert rows["cycle_unpaced_us"]["median"] > rows["floor_us"]["median"]
+    assert rows["cycle_us"]["driving_fraction"] > 0.5       # the arm was actually driven
+    assert rows["hil_udp_us"]["received"] >= rows["hil_udp_us"]["n"]
+    for key in ("step_delay_ms", "rest_jitter"):
+        assert all(math.isfinite(rows[key][s]) and rows[key][s] >= 0 for s in ("ours", "paper")), key
+    # a 50 Hz step cannot show up at the tip before the step sample, nor after the 3 s hold
+    assert 0 < rows["step_delay_ms"]["ours"] < 3000 and 0 < rows["step_delay_ms"]["paper"] < 3000
+    assert rows["ik_us"]["rcm_err_max_m"] < 1e-3 and rows["ik_us"]["within_limits"]
+    assert {g["goal"] for g in res["goals"]} >= {"cycle_p99", "udp_p99"}
+    assert all(g["met"] in (True, False) for g in res["goals"])
 
 
 def test_cli_accuracy_and_readme(tmp_path, capsys):
     a, l, md = tmp_path / "a.json", tmp_path / "l.json", tmp_path / "r.md"
     assert main(["bench", "accuracy", "--quick", "--json", str(a)]) == 0
-    json.loads(a.read_text())
+    acc = json.loads(a.read_text())
+    for method, sets in acc["direction"]["methods"].items():
+        for s, v in sets.items():
+            assert 0.0 <= v["mean"] <= 100.0, (method, s)
+    tr = acc["tracking"]
+    assert tr["cycles"] > 10_000 and tr["joint_limit_violations"] >= 0
+    assert 0.0 <= tr["rcm_error_mm"]["median"] <= tr["rcm_error_mm"]["max"] < 10.0
     l.write_text(json.dumps({"kind": "latency", "quick": True, "machine": json.loads(a.read_text())["machine"],
                              "rows": {"floor_us": {"median": 5.0, "p99": 9.0, "max": 20.0, "n": 10}},
                              "goals": latency_goals({})}))

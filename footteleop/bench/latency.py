@@ -1,6 +1,6 @@
 """``footteleop bench latency``: every latency row in one run, on one machine.
 
-Rows (each a Summary of perf_counter_ns samples, or ``{"na": reason}``):
+Rows (each a Summary of perf_counter_ns samples, or ``{"error": ...}`` if a stage broke):
 
 - ``floor_us``: Pinocchio forward kinematics + one frame Jacobian + one Ruckig update (4 DOF),
   the least any foot-to-arm cycle must do; the cycle goal is p50 <= 4x this floor.
@@ -22,7 +22,7 @@ import traceback
 import numpy as np
 import pinocchio as pin
 
-from .models import BenchArm, Unavailable, bench_arm
+from .models import BenchArm, bench_arm
 from .rate import RateLimiter
 from .stats import summarize
 
@@ -169,26 +169,14 @@ def _closed_loop(step, arm: BenchArm, targets) -> dict:
 
 
 # --------------------------------------------------------------------------- pipeline rows
-def _pipeline_cls():
-    try:
-        from footteleop.teleop import Pipeline
-    except ImportError as exc:
-        raise Unavailable(f"footteleop.teleop not available ({exc})") from None
-    return Pipeline
-
-
 def cohort_recording(k: int = 1):
-    """Subject k of the shipped (synthetic) cohort; simulated in memory if not shipped yet."""
-    from footteleop.paths import SUBJECTS_DIR
+    """Subject k of the shipped (synthetic) cohort: (Recording, label)."""
+    from footteleop.paths import resolve_recording
+    from footteleop.recording import read_recording
 
-    path = SUBJECTS_DIR / f"subject{k:02d}.csv"
-    if path.is_file():
-        from footteleop.recording import read_recording
-
-        return read_recording(path), str(path.name)
-    from footteleop.subjects import cohort_params, simulate
-
-    return simulate(cohort_params()[k - 1]), f"subject{k:02d} (simulated in memory, synthetic)"
+    path = resolve_recording(f"subject{k:02d}.csv")
+    rec = read_recording(path)
+    return rec, path.name + (" (synthetic)" if rec.synthetic else "")
 
 
 @functools.lru_cache(maxsize=4)
@@ -208,8 +196,7 @@ def make_pipeline(sample_hz: float, filter_kind: str | None = None, k: int = 1):
 
     Returns (pipeline, recording, label). ``filter_kind`` overrides [pipeline] filter.
     """
-    Pipeline = _pipeline_cls()
-    from footteleop.teleop import PipelineConfig
+    from footteleop.teleop import Pipeline, PipelineConfig
 
     rec, label, device, model, scene = _subject(k)
     pcfg = PipelineConfig.load()
@@ -488,11 +475,9 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
 
 # --------------------------------------------------------------------------- the run
 def _row(fn, *args) -> dict:
-    """Run one row: its dict, ``{"na": why}`` if a stage is missing, ``{"error": ...}`` if it broke."""
+    """Run one row: its dict, or ``{"error": ...}`` if it broke (the other rows still run)."""
     try:
         return fn(*args)
-    except Unavailable as exc:
-        return {"na": str(exc)}
     except Exception as exc:  # a landed stage that breaks must show, not vanish
         return {"error": f"{type(exc).__name__}: {exc}",
                 "where": traceback.format_exc(limit=-2).strip().splitlines()[-3:]}

@@ -12,10 +12,6 @@ import numpy as np
 import pinocchio as pin
 
 
-class Unavailable(Exception):
-    """A stage the benchmark needs is not importable; the row reads 'n/a (<reason>)'."""
-
-
 @dataclass
 class BenchArm:
     model: pin.Model

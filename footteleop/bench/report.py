@@ -25,7 +25,7 @@ def accuracy(quick: bool = False, progress=None) -> dict:
     say("tracking over the replays")
     track = _row(_acc.tracking, quick)
     return {"kind": "accuracy", "quick": quick, "machine": machine_facts(),
-            "direction": direction, "tracking": track, "paper": _acc.PAPER_ACCURACY}
+            "direction": direction, "tracking": track, "paper": _acc.paper_accuracy()}
 
 
 def has_errors(result: dict) -> bool:

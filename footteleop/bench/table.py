@@ -121,9 +121,11 @@ def accuracy_lines(result: dict) -> list[str]:
     if "na" in t or "error" in t:
         out.append("  " + row_cells("tracking", t)[-1])
     else:
-        out += ["  " + x for x in grid(["quantity", "median", "p99", "max", "n", "note"],
-                                       [row_cells(k, v) if isinstance(v, dict) else [k, fmt(v), "", "", "", ""]
-                                        for k, v in t.items()])]
+        out += ["  " + x for x in grid(["quantity", "median", "p99", "max", "n"],
+                                       [row_cells(k, t[k])[:5] for k in ("rcm_error_mm", "tip_error_mm")])]
+        out.append(f"  joint-limit violations: {t['joint_limit_violations']} of {fmt(t['cycles'])} cycles "
+                   f"(velocity-limit: {t['velocity_limit_violations']}); {t['subjects']} subject(s), "
+                   f"{t['replay']}; paper: no robot, no figure")
     return out
 
 
