@@ -36,8 +36,8 @@ def timing(x_s: np.ndarray) -> dict:
 class ArmStats:
     """Per-cycle errors (m), step time (s) and joint-limit checks for one arm, preallocated."""
 
-    def __init__(self, arm, n: int):
-        self.name, self.role = arm.name, arm.role
+    def __init__(self, arm, n: int, dt: float = 1e-3):
+        self.name, self.role, self.dt = arm.name, arm.role, float(dt)
         self.q_min, self.q_max = np.asarray(arm.q_min, float), np.asarray(arm.q_max, float)
         self.rcm = np.zeros(n)
         self.tip = np.zeros(n)
@@ -65,6 +65,7 @@ class ArmStats:
             "role": self.role,
             "rcm_error_mm": percentiles(self.rcm[:n], 1e3),
             "tracking_error_mm": percentiles(self.tip[:n], 1e3),
+            "tracking_over_1mm_s": float(np.count_nonzero(self.tip[:n] > 1e-3) * self.dt),
             "joint_limit_violations": int(self.violations),
             "step_us": timing(self.step_s[:n]),
             "max_joint_excursion_rad": float(self.excursion.max()),

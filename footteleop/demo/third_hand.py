@@ -120,20 +120,10 @@ class ThirdHand:
 
     # ------------------------------------------------------------------ construction
     def _pipeline(self, model):
-        from ..ik import RcmIK
-        from ..teleop import Pipeline, PipelineConfig
-        from ..trajectory.smoother import smoother_from_config
+        from ..teleop import Pipeline
 
-        pcfg = PipelineConfig.load()
-        dt = 1.0 / pcfg.rate_hz
-        # Work-around: Pipeline's default smoother passes Smoother(initial=...), which the
-        # trajectory package does not take (it is ``position=``); build the same smoother here.
-        arm = self.scene.arm(pcfg.arm)
-        r_home = RcmIK(arm, dt, config=self.scene.ik, rcm_limits=self.scene.rcm_limits).home_rcm()
-        smoother = smoother_from_config({**self.scene.trajectory, "dt": dt}, position=r_home)
         return Pipeline.from_recording(self.recording, subject_model=model, scene=self.scene,
-                                       device=self.device, pipeline_config=pcfg,
-                                       smoother=smoother)
+                                       device=self.device)
 
     @staticmethod
     def _check_model(model, rec) -> None:
@@ -204,7 +194,7 @@ class ThirdHand:
         arrive = np.full(n_cyc, -1, dtype=np.intp)
         ok = first < n_cyc
         arrive[first[ok]] = np.nonzero(ok)[0]          # newest sample wins if several arrive
-        stats = {a.name: ArmStats(a, n_cyc) for a in [self.foot] + [h.arm for h in self.hand_arms]}
+        stats = {a.name: ArmStats(a, n_cyc, dt) for a in [self.foot] + [h.arm for h in self.hand_arms]}
         foot = stats[self.foot.name]
         hands = [(h, stats[h.name], np.zeros(4)) for h in self.hand_arms]
         cycle = np.zeros(n_cyc)
