@@ -2,7 +2,8 @@
 
 ``latency`` and ``accuracy`` print a table (machine, versions, date, rows, goals) and write JSON;
 ``--quick`` runs far fewer samples (CI smoke test). ``readme`` renders the README's results table
-as markdown into docs/results.md, from given JSON files or from fresh runs.
+as markdown into docs/results.md, from given JSON files or from fresh runs. ``profile`` prints a
+per-stage breakdown of the cycle and a pyinstrument call tree (JSON: the breakdown).
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from pathlib import Path
 
 from ..errors import FootTeleopError
 
-HELP = "latency and accuracy benchmarks (tables + JSON); 'readme' regenerates docs/results.md"
+HELP = ("latency and accuracy benchmarks (tables + JSON); 'readme' regenerates docs/results.md; "
+        "'profile' shows where the cycle's time goes")
 
 
 class BenchError(FootTeleopError):
@@ -21,8 +23,9 @@ class BenchError(FootTeleopError):
 
 
 def configure(parser) -> None:
-    parser.add_argument("what", choices=["latency", "accuracy", "readme"],
-                        help="which benchmark (readme: markdown results table)")
+    parser.add_argument("what", choices=["latency", "accuracy", "readme", "profile"],
+                        help="which benchmark (readme: markdown results table; profile: where "
+                             "the cycle's time goes, per stage and pyinstrument)")
     parser.add_argument("--json", metavar="PATH", default=None,
                         help="where to write the JSON (default: bench-<what>.json in the current folder)")
     parser.add_argument("--quick", action="store_true",
@@ -69,6 +72,18 @@ def run(args) -> int:
             raise BenchError(f"{out}: cannot write the markdown ({exc.strerror}); give a writable --out PATH") from None
         print(text)
         print(f"wrote {out}", file=sys.stderr)
+        return 0
+    if args.what == "profile":
+        from ..bench import profile
+
+        n = 2_000 if args.quick else 20_000
+        b = {"kind": "profile", "machine": report.machine_facts(), **profile.stage_breakdown(n)}
+        print("\n".join(report.table.machine_lines(b["machine"]) + [""] + profile.breakdown_lines(b)))
+        print()
+        print(profile.pyinstrument_text(n))
+        if args.json:
+            _write_json(Path(args.json), b)
+            print(f"wrote {args.json}", file=sys.stderr)
         return 0
     result = report.latency(args.quick, _progress) if args.what == "latency" else report.accuracy(args.quick, _progress)
     print("\n".join(report.lines(result)))

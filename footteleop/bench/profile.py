@@ -1,0 +1,92 @@
+"""Where the cycle's time goes: a per-stage breakdown and a pyinstrument profile.
+
+``stage_breakdown`` wraps each stage object's ``step`` of one Pipeline (guard, signal, mapping,
+modes, command, trajectory, IK) in a perf_counter_ns timer and runs ``n`` unpaced cycles with a
+fresh sample every cycle (as ``cycle_unpaced_us``); the remainder of Pipeline.step is the
+pipeline's own bookkeeping. ``pyinstrument_text`` runs the same loop under pyinstrument
+(statistical, 0.1 ms interval; install with the ``bench`` extra).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .latency import DT, _keep_engaged, forces_at, make_pipeline
+
+STAGES = ("guard", "signal", "mapping", "modes", "command", "trajectory", "ik")
+
+
+def _timed(fn, sink: list):
+    clock = time.perf_counter_ns
+
+    def wrapper(*a, **k):
+        t0 = clock()
+        out = fn(*a, **k)
+        sink.append(clock() - t0)
+        return out
+    return wrapper
+
+
+def stage_breakdown(n: int = 20_000, warmup: int = 500) -> dict:
+    """Mean and median us per cycle of each stage, and its share of the mean cycle."""
+    pipe, rec, label = make_pipeline(1.0 / DT)
+    F = forces_at(rec, 1.0 / DT, n + warmup)
+    for k in range(warmup):
+        _keep_engaged(pipe, pipe.step(F[k], k * DT))
+    sinks = {s: [] for s in STAGES}
+    for s in STAGES:
+        obj = getattr(pipe, s)
+        obj.step = _timed(obj.step, sinks[s])      # instance attribute shadows the method
+    total = np.empty(n, dtype=np.int64)
+    clock = time.perf_counter_ns
+    for i in range(n):
+        k = warmup + i
+        t0 = clock()
+        o = pipe.step(F[k], k * DT)
+        total[i] = clock() - t0
+        _keep_engaged(pipe, o)
+    for s in STAGES:
+        del getattr(pipe, s).step
+    mean_cycle = total.mean() / 1e3
+    out = {}
+    for s in STAGES:
+        x = np.asarray(sinks[s], float) / 1e3
+        per_cycle = x.sum() / n
+        out[s] = {"mean_us": per_cycle, "median_us": float(np.median(x)) if x.size else 0.0,
+                  "calls_per_cycle": x.size / n, "share": per_cycle / mean_cycle}
+    rest = mean_cycle - sum(v["mean_us"] for v in out.values())
+    out["pipeline (rest)"] = {"mean_us": rest, "share": rest / mean_cycle}
+    return {"stages": out, "cycle_mean_us": mean_cycle,
+            "cycle_median_us": float(np.median(total) / 1e3), "n": n, "input": label}
+
+
+def pyinstrument_text(n: int = 20_000, warmup: int = 500) -> str:
+    """pyinstrument's call tree of n unpaced cycles (text)."""
+    try:
+        from pyinstrument import Profiler
+    except ImportError:
+        from ..errors import FootTeleopError
+
+        raise FootTeleopError("pyinstrument is not installed: pip install -e '.[bench]'") from None
+    pipe, rec, _ = make_pipeline(1.0 / DT)
+    F = forces_at(rec, 1.0 / DT, n + warmup)
+    for k in range(warmup):
+        _keep_engaged(pipe, pipe.step(F[k], k * DT))
+    prof = Profiler(interval=1e-4)
+    prof.start()
+    for k in range(warmup, warmup + n):
+        _keep_engaged(pipe, pipe.step(F[k], k * DT))
+    prof.stop()
+    return prof.output_text(unicode=False, color=False)
+
+
+def breakdown_lines(b: dict) -> list[str]:
+    rows = sorted(b["stages"].items(), key=lambda kv: -kv[1]["mean_us"])
+    out = [f"per-stage time, {b['n']:,} unpaced cycles, fresh sample every cycle ({b['input']}):",
+           f"  cycle mean {b['cycle_mean_us']:.1f} us, median {b['cycle_median_us']:.1f} us"]
+    for name, v in rows:
+        med = f", median {v['median_us']:.1f} us/call" if "median_us" in v else ""
+        out.append(f"  {name:<16} {v['mean_us']:7.1f} us/cycle  {100 * v['share']:5.1f} %{med}")
+    return out
