@@ -165,3 +165,27 @@ def test_smooth_slowdown_near_singularity(scene, foot):
     assert manips[0] == pytest.approx(1.0) and manips[-1] < 0.1
     # bounded: the joint step near the singularity stays of the order of the one at home
     assert max(speeds[-20:]) <= 2.0 * max(speeds[:20]) + 1e-12
+
+
+def test_roll_yields_before_tip_when_joint7_is_pinned(scene, foot):
+    """At pan -33 deg joint 7 carries pan and roll; asking for more roll than it has left must
+    not cost tip accuracy (roll is one priority level below RCM + tip; synthetic targets)."""
+    ik = _ik(scene, foot, rcm_limits=scene.rcm_limits)
+    r0 = ik.home_rcm()
+    goal = np.array([np.radians(-33), 0.0, 0.171, np.radians(50)])
+    a = 0.5 - 0.5 * np.cos(np.pi * np.arange(2000) / 2000)
+    approach = r0 + a[:, None] * (goal - r0)
+    out = ik.run(foot.q_home, approach)
+    q = out.q[-1]
+    assert out.tip_error.max() < 1e-3
+    # roll steps to 80 deg (beyond joint 7 on this branch) while the tip moves 5 mm deeper
+    push = np.tile(goal, (1500, 1))
+    push[:, 3] = np.radians(80)
+    push[:, 2] += np.linspace(0.0, 0.005, 1500)
+    out = ik.run(q, push)
+    assert np.all(out.q >= foot.q_min) and np.all(out.q <= foot.q_max)
+    assert np.all(np.abs(out.dq) <= foot.v_max * ik.dt * (1 + 1e-12))
+    assert out.q[:, 6].max() >= ik.q_hi[6] - 1e-9        # joint 7 did reach its limit
+    assert out.roll_error[200] > np.radians(5)          # the roll is what lags ...
+    assert out.tip_error.max() < 1e-3                    # ... not the tip
+    assert out.rcm_error.max() < 0.5e-3

@@ -3,7 +3,7 @@ subject 9; the three test_pipeline_replay_*.py files together cover the whole re
 so that each file stays within the test time budget).
 
 Model: the default mapping fitted on the recording's single1 block (Pipeline.from_recording).
-Musts (issue 4): RCM error < 0.5 mm, tip tracking error p99 < 1 mm, zero joint-limit and
+Musts (issue 4): RCM error < 0.5 mm, tip tracking error max < 1 mm (every cycle), zero joint-limit and
 velocity-limit violations, no sample rejected.
 """
 
@@ -35,7 +35,7 @@ def test_replay_block():
     assert rep["samples"] == int(np.sum(rec.block == BLOCK))
     assert rep["faults"] == {}
     assert rep["rcm_error_mm"]["max"] < 0.5, rep
-    assert rep["tracking_error_mm"]["p99"] < 1.0, rep
+    assert rep["tracking_error_mm"]["max"] < 1.0, rep   # every cycle, not a percentile
     assert rep["joint_limit_violations"] == 0 and rep["velocity_limit_violations"] == 0, rep
     assert np.all(res.q >= p.q_min) and np.all(res.q <= p.q_max)
     # the foot really drove the instrument: every RCM coordinate moved

@@ -10,13 +10,28 @@ Task (6 rows, all expressed in the tool-tip frame, Jacobian J = pin LOCAL frame 
     roll  (1)  e_roll = angle about z of R^T R*, row J_w,z
 
 RCM + tip position fix the shaft line, roll fixes the rest, so this is the full 6-D pose implied
-by r, but written so the RCM rows can outweigh the tip rows (``rcm_weight``): when a target cannot
-be reached (joint limits, reach), the solver gives up tip accuracy, not the incision.
+by r. The rows are solved in two priority levels (Siciliano & Slotine 1991, damped):
 
-Step (W the row weights, e_w = W e, J_w = W T J):
+    level 1 (5 rows): RCM (weight ``rcm_weight``) + tip position, the instrument's line and depth
+    level 2 (1 row):  roll about the shaft, in what level 1 leaves free
+    level 3:          posture toward q_home + joint-limit push, in what is left (1-D self-motion)
 
-    z   = dt (k_post (q_home - q) + k_lim g_lim(q))          posture + joint-limit push (nullspace)
-    dq  = z + J_w^T (J_w J_w^T + mu^2 I)^-1 (e_w - J_w z)     (6x6 Cholesky, LAPACK dposv)
+so when a target cannot be reached the solver gives up roll first, then tip, and the incision
+last. Why roll is last: joint 7 turns the shaft about itself, so roll lands almost entirely on
+q7, and pan couples into q7 as well (from home, pan +-60 deg moves q7 by up to -+95..125 deg on
+the posture branch, docs/teleop-ik.md). Where pan + roll need more than q7's range, the other
+joints can only make roll through the elbow self-motion, at ~0.1 rad of roll per rad of joints 1
+and 3 near the posture branch; a single weighted solve then spends the whole velocity budget on
+that swivel and, scaled down as one vector, lets the tip fall behind (18.5 mm on subject 9).
+
+Step (W the row weights, J_w = W T J split into J1 (5 rows) and j2 (roll row), e1, e2 likewise):
+
+    z   = dt (k_post (q_home - q) + k_lim g_lim(q))           posture + joint-limit push
+    A1  = J1 J1^T + mu^2 I;  [x, y] = A1^-1 [e1 - J1 z, J1 j2^T]   (5x5 Cholesky, LAPACK dposv)
+    dq1 = z + J1^T x                                           level 1 (+ posture)
+    jt  = j2 - y^T J1  (= N1 j2^T, N1 = I - J1^T A1^-1 J1)     roll row inside level 1's nullspace
+    dqr = jt (e2 - j2 dq1) / (jt jt^T + mu^2)                  level 2
+    dq  = dq1 + s dqr,   s in [0, 1]
 
 Singularities: m = sqrt(det(Js Js^T)) / m_home, the manipulability (Yoshikawa) of the arm's tip
 Jacobian Js (angular rows times ``singular_length``) relative to home; the RCM task is singular
@@ -26,13 +41,14 @@ rule, with manipulability in place of its condition number: one 6x6 Cholesky ins
 and the damping grows as mu^2 = lam0^2 + lam_s^2 a^2 with a the same 0..1 ramp (Nakamura's
 variable damping). It is a function of q, so the slow-down is smooth and stateless, and never 0,
 so the user can back out. Limits, in this order, every cycle:
-  1. position: joints whose step would cross q_limit -/+ margin are fixed at that bound and the
-     task is re-solved with the remaining joints (a small active set, at most nq passes);
-  2. velocity: the whole dq is scaled by one factor so |dq_i| <= v_max_i dt (direction kept, so
-     the RCM stays satisfied to first order);
+  1. position: joints whose step would cross q_limit -/+ margin are fixed at that bound and both
+     levels are re-solved with the remaining joints (a small active set, at most nq passes);
+  2. velocity: the roll share goes first: s is the largest value in [0, 1] with
+     |dq1_i + s dqr_i| <= v_max_i dt; only if dq1 alone is too fast is it scaled by one common
+     factor (direction kept, so the RCM stays satisfied to first order) and s = 0;
   3. a final clip to the box guarantees both limits (ruckig community has no position limits).
-Reported errors are those of the input q against this cycle's target (m): they include one cycle
-of target motion.
+Reported errors are those of the input q against this cycle's target (m, rad for roll): they
+include one cycle of target motion.
 """
 
 from __future__ import annotations
@@ -45,6 +61,8 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from .rcm import RcmFrame
+
+_EYE5 = np.eye(5)
 
 DEFAULTS = {
     "dt": 1e-3, "velocity_scale": 0.9, "position_margin": math.radians(1.0),
@@ -64,6 +82,7 @@ class IKResult(NamedTuple):
     scale: float           # singularity speed factor in [min_scale, 1]
     limited: bool          # a position or velocity limit shaped this step
     manipulability: float  # of the arm's tip Jacobian at the input q, relative to q_home
+    roll_error: float = 0.0  # rad, |roll target - roll| at the input q (roll yields first)
 
 
 class IKRun(NamedTuple):
@@ -74,6 +93,7 @@ class IKRun(NamedTuple):
     scale: np.ndarray      # (n,)
     limited: np.ndarray    # (n,) bool
     manipulability: np.ndarray  # (n,)
+    roll_error: np.ndarray      # (n,) rad
 
 
 class RcmIK:
@@ -163,14 +183,38 @@ class RcmIK:
 
     @staticmethod
     def _solve(Jw, e, z, mu2):
-        """z + Jw^T (Jw Jw^T + mu2 I)^-1 (e - Jw z)  (Cholesky, LAPACK dposv)."""
-        A = Jw @ Jw.T
-        A.flat[:: A.shape[0] + 1] += mu2
-        _, x, info = lapack.dposv(A, e - Jw @ z)
+        """The three shares (dqt, dqr, dqp) of the step for the columns in Jw (6, k): level 1
+        (RCM + tip), level 2 (roll), level 3 (posture z); module docstring."""
+        J1, j2 = Jw[:5], Jw[5]
+        G = Jw @ Jw.T                      # J1 J1^T, J1 j2^T and j2 j2^T in one product
+        A = G[:5, :5] + mu2 * _EYE5
+        B = np.empty((5, 3))
+        B[:, 0] = e[:5]
+        B[:, 1] = G[:5, 5]
+        B[:, 2] = J1 @ z
+        _, X, info = lapack.dposv(A, B)
         if info != 0:  # not positive definite in floating point (rank loss after clamping joints)
-            A.flat[:: A.shape[0] + 1] += 1e-9 * (1.0 + A.trace())
-            x = np.linalg.lstsq(A, e - Jw @ z, rcond=None)[0]
-        return z + Jw.T @ x
+            A.flat[::6] += 1e-9 * (1.0 + A.trace())
+            X = np.linalg.lstsq(A, B, rcond=None)[0]
+        JX = J1.T @ X
+        jt = j2 - JX[:, 1]                 # N1 j2^T
+        n1z = z - JX[:, 2]                 # N1 z
+        g = G[5, :5] @ X                   # j2 J1^T X
+        den = float(jt @ jt) + mu2
+        dqr = jt * ((e[5] - g[0]) / den)   # j2 dqt = g[0]
+        dqp = n1z - jt * ((float(j2 @ z) - g[2]) / den)
+        return JX[:, 0], dqr, dqp
+
+    @staticmethod
+    def _fit(base, add, vs) -> float:
+        """Largest s in [0, 1] with |base + s add| <= vs, for |base| <= vs: per joint
+        (vs - sign(add) base) / |add| >= 0 where add != 0."""
+        a = np.abs(add)
+        big = a > 1e-300
+        if not big.any():
+            return 1.0
+        m = float(((vs[big] - np.sign(add[big]) * base[big]) / a[big]).min())
+        return 1.0 if m >= 1.0 else max(0.0, m)
 
     def _step(self, q, Rt, tt) -> IKResult:
         m, d, f = self.model, self.data, self.frame
@@ -191,7 +235,8 @@ class RcmIK:
         Js = J * self._lscale
         c, info = lapack.dpotrf(Js @ Js.T)
         # sqrt(det(Js Js^T)) relative to home; a failed factorisation means (numerically) singular
-        manip = float(np.prod(c.diagonal())) / self.manip_home if info == 0 else 0.0
+        manip = (c[0, 0] * c[1, 1] * c[2, 2] * c[3, 3] * c[4, 4] * c[5, 5] / self.manip_home
+                 if info == 0 else 0.0)
         if manip >= self._m_slow:
             scale, mu2 = 1.0, self._lam0
         else:
@@ -216,52 +261,68 @@ class RcmIK:
         if (pl > self._neg_zone).any() or (ph < self._zone).any():
             z += self._kl_z * (np.maximum(0.0, pl + self._zone) - np.maximum(0.0, self._zone - ph))
 
-        dq = self._solve(Jw, e, z, mu2)
+        dqt, dqr, dqp = self._solve(Jw, e, z, mu2)
+        dq = dqt + dqr
+        dq += dqp
+        # the step box of both limits (lo > 0 or hi < 0 only if q started outside the soft box)
+        hi = np.minimum(ph, vs)
+        lo = np.maximum(pl, -vs)
+        limited = bool((dq > hi).any() or (dq < lo).any())
+        if limited:
+            dq = self._limit(Jw, e, z, mu2, dqt, dqr, dqp, pl, ph, vs)
+            # 3. guarantee: clip to the box (a no-op unless q started outside the soft box)
+            np.maximum(hi, -vs, out=hi)
+            np.minimum(np.maximum(dq, np.minimum(lo, hi), out=dq), hi, out=dq)
+        return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, manip, abs(eroll))
 
-        # 1. position limits: fix violators at their bound, re-solve with the others
-        limited = False
-        if (dq > ph).any() or (dq < pl).any():
-            limited = True
-            dq = self._active_set(Jw, e, z, dq, pl, ph, mu2)
-        # 2. velocity limits: one common factor keeps the task direction
-        ratio = (np.abs(dq) / vs).max()
-        if ratio > 1.0:
-            limited = True
-            dq /= ratio
-        # 3. guarantee: the box of both limits (a no-op unless q started outside the soft box)
-        hi = np.maximum(np.minimum(ph, vs), -vs)
-        np.minimum(np.maximum(dq, np.minimum(np.maximum(pl, -vs), hi), out=dq), hi, out=dq)
-        return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, manip)
+    def _combine(self, dqt, dqr, dqp, vs):
+        """Velocity limit, lowest priority first: the largest share of posture, then of roll,
+        that fits |dq| <= vs; a too fast RCM + tip share is scaled by one factor (direction
+        kept) and the other two are dropped."""
+        r1 = (np.abs(dqt) / vs).max()
+        if r1 > 1.0:
+            return dqt / r1
+        dq = dqt + self._fit(dqt, dqr, vs) * dqr
+        dq += self._fit(dq, dqp, vs) * dqp
+        return dq
 
-    def _active_set(self, Jw, e, z, dq, pl, ph, mu2):
+    def _limit(self, Jw, e, z, mu2, dqt, dqr, dqp, pl, ph, vs):
+        """Velocity (``_combine``) then position: joints whose combined step would cross their
+        bound are fixed there (a forced part of level 1) and the three levels re-solved with
+        the others; repeated until none crosses (at most nq passes)."""
         fixed = np.zeros(self.nq, bool)
-        out = dq.copy()
+        held = np.zeros(self.nq)
+        dq = self._combine(dqt, dqr, dqp, vs)
         for _ in range(self.nq):
-            over, under = out > ph, out < pl
+            over, under = dq > ph, dq < pl
             viol = (over | under) & ~fixed
             if not viol.any():
                 break
-            out[over & ~fixed] = ph[over & ~fixed]
-            out[under & ~fixed] = pl[under & ~fixed]
+            held[over & ~fixed] = ph[over & ~fixed]
+            held[under & ~fixed] = pl[under & ~fixed]
             fixed |= viol
             free = ~fixed
             if not free.any():
-                break
-            out[free] = self._solve(Jw[:, free], e - Jw[:, fixed] @ out[fixed], z[free], mu2)
-        return out
+                return held.copy()
+            a, b, c = self._solve(Jw[:, free], e - Jw[:, fixed] @ held[fixed], z[free], mu2)
+            dqt, dqr, dqp = held.copy(), np.zeros(self.nq), np.zeros(self.nq)
+            dqt[free], dqr[free], dqp[free] = a, b, c
+            dq = self._combine(dqt, dqr, dqp, vs)
+        return dq
 
     # ------------------------------------------------------------------ batch
     def run(self, q0: np.ndarray, targets) -> IKRun:
         """Apply ``step`` to each target in turn from q0 (targets (n, 4) r, or a list of SE3)."""
         n = len(targets)
         Q, DQ = np.empty((n, self.nq)), np.empty((n, self.nq))
-        er, et, sc, cd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        er, et, sc, cd, ro = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         lim = np.zeros(n, bool)
         q = np.asarray(q0, float).copy()
         for i in range(n):
             res = self.step(q, targets[i])
             q = res.q
             Q[i], DQ[i] = res.q, res.dq
-            er[i], et[i], sc[i], lim[i], cd[i] = (res.rcm_error, res.tip_error, res.scale,
-                                                  res.limited, res.manipulability)
-        return IKRun(Q, DQ, er, et, sc, lim, cd)
+            er[i], et[i], sc[i], lim[i], cd[i], ro[i] = (res.rcm_error, res.tip_error, res.scale,
+                                                         res.limited, res.manipulability,
+                                                         res.roll_error)
+        return IKRun(Q, DQ, er, et, sc, lim, cd, ro)
