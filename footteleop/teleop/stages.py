@@ -83,8 +83,11 @@ class ModesStage:
     their excess is 0 whatever the pose (``modes.mode_state``: the excess sums over bottomed
     springs only), so the pose (the forward kinematics) is not needed; only the pitch terms
     (``pitch_excess``, the stop test, eqs. (8)-(10)) are evaluated, as in ``mode_state``.
-    Otherwise ``device.modes(f, out=scratch)`` (its single-sample path) runs. Equal to
-    ``device.modes_batch`` row by row (tested on a replay).
+    Otherwise ``device.modes(f, out=scratch)`` (its single-sample path, Gauss-Newton refined
+    pose included) runs. Equal to ``device.modes_batch`` row by row (tested on a replay). Why
+    the shortcut stays: measured on subject 9's synthetic (noisy) readings, 2.5 us median per
+    sample with it vs 36 us for ``device.modes(f, out=scratch)`` on every sample (noise makes
+    every reading take the Gauss-Newton path); with 1 kHz input that is ~half a cycle.
     """
 
     def __init__(self, device):
