@@ -315,7 +315,8 @@ def step_trial(filter_kind: str, seed: int, axis: str = "x", fs: float = 50.0,
     STEP_TO for hold_s, plus white noise (noise_sd N, seeded) on every sample. Returns, from the
     arrival of the first step sample: the delay until the tool tip has covered 50 % of its move
     (move = mean tip over the last second minus the tip before the step), the same for the
-    command law's output r_target (before Ruckig), and the tip jitter (RMS distance to the mean
+    command law's output r_target (before Ruckig) and for Ruckig's output r (before the IK), and
+    the tip jitter (RMS distance to the mean
     tip, m) over the last second of the hold and over the last second of the rest.
     """
     noise_sd = _sensor_noise() if noise_sd is None else noise_sd
@@ -334,6 +335,7 @@ def step_trial(filter_kind: str, seed: int, axis: str = "x", fs: float = 50.0,
     data, fid = arm.model.createData(), arm.tool_frame
     tip = np.empty((n, 3))
     cmd = np.empty((n, 4))
+    smooth = np.empty((n, 4))
     for k in range(n):
         f = None
         if k % per == 0:
@@ -343,6 +345,7 @@ def step_trial(filter_kind: str, seed: int, axis: str = "x", fs: float = 50.0,
         pin.framesForwardKinematics(arm.model, data, o.q)
         tip[k] = data.oMf[fid].translation
         cmd[k] = o.r_target
+        smooth[k] = o.r
     last = int(1.0 / DT)
 
     def delay(x):                                 # x (n, d): displacement norm from before the step
@@ -356,7 +359,9 @@ def step_trial(filter_kind: str, seed: int, axis: str = "x", fs: float = 50.0,
 
     d_tip, move = delay(tip)
     d_cmd, _ = delay(cmd)
-    return {"tip_delay_s": d_tip, "cmd_delay_s": d_cmd, "tip_move_m": float(move),
+    d_smooth, _ = delay(smooth)
+    return {"tip_delay_s": d_tip, "cmd_delay_s": d_cmd, "smoothed_delay_s": d_smooth,
+            "tip_move_m": float(move),
             "hold_jitter_m": jitter(tip[-last:]), "rest_jitter_m": jitter(tip[n_rest - last:n_rest]),
             "label": label}
 
@@ -384,6 +389,8 @@ def bench_step_delay(trials: int = 5, axes=("x",)) -> dict:
                           "paper": 1e3 * res["paper"]["tip_delay_s"],
                           "command_ours": 1e3 * res["ours"]["cmd_delay_s"],
                           "command_paper": 1e3 * res["paper"]["cmd_delay_s"],
+                          "smoothed_ours": 1e3 * res["ours"]["smoothed_delay_s"],
+                          "smoothed_paper": 1e3 * res["paper"]["smoothed_delay_s"],
                           "tip_move_mm": 1e3 * res["ours"]["tip_move_m"],
                           "filters": {"ours": ours, "paper": "moving_average (9)"},
                           "unit": "ms", **common},

@@ -67,8 +67,9 @@ def _pair_cells(name: str, row: dict, unit: str) -> list[str]:
     if "na" in row or "error" in row:
         return row_cells(name, row)
     if name == "step_delay_ms":
-        note = (f"tool tip; command law output (before Ruckig): ours {fmt(row.get('command_ours'), 0)},"
-                f" paper {fmt(row.get('command_paper'), 0)} ms")
+        note = (f"tool tip; at the command law output: ours {fmt(row.get('command_ours'), 0)}, paper "
+                f"{fmt(row.get('command_paper'), 0)}; after Ruckig: ours {fmt(row.get('smoothed_ours'), 0)},"
+                f" paper {fmt(row.get('smoothed_paper'), 0)}")
     else:
         note = (f"tip held still at the step target; at home (zero band): ours "
                 f"{fmt(row.get('at_home_ours'), 2)}, paper {fmt(row.get('at_home_paper'), 2)}")
