@@ -9,6 +9,7 @@ import threading
 
 import meshcat
 import numpy as np
+import pixels
 import pinocchio as pin
 import pytest
 
@@ -136,16 +137,7 @@ def test_box_pedal_when_no_model():
 
 def project(sv: SceneViewer, pts: np.ndarray, w: int, h: int) -> np.ndarray:
     """World points -> pixel (u, v) for meshcat's perspective camera as framed by ``sv``."""
-    c, t = sv.camera_position, sv.target
-    f = (t - c) / np.linalg.norm(t - c)
-    r = np.cross(f, [0, 0, 1.0])
-    r /= np.linalg.norm(r)
-    u = np.cross(r, f)
-    d = np.atleast_2d(pts) - c
-    zc = d @ f
-    k = np.tan(np.radians(sv.camera_fov) / 2)
-    nx, ny = (d @ r) / (zc * k * w / h), (d @ u) / (zc * k)
-    return np.stack([(nx + 1) / 2 * w, (1 - ny) / 2 * h], axis=1)
+    return pixels.project(sv.camera_position, sv.target, sv.camera_fov, pts, w, h)
 
 
 def test_camera_frames_every_arm_joint_table_and_pedal(recorded):
@@ -163,19 +155,6 @@ def test_state_copy_is_deep():
     assert c.q["a"][0] == 0 and c.pedal[0] == 0
 
 
-def _hue_class(img: np.ndarray) -> np.ndarray:
-    """Per pixel: index of the arm colour (order of ARM_COLORS) it shows, or -1."""
-    from matplotlib.colors import rgb_to_hsv
-
-    hsv = rgb_to_hsv(img[..., :3])
-    ref = rgb_to_hsv(np.array([c[:3] for c in ARM_COLORS.values()]))[:, 0]
-    dh = np.abs(hsv[..., 0, None] - ref)
-    dh = np.minimum(dh, 1 - dh)
-    cls = dh.argmin(-1)
-    ok = (dh.min(-1) < 0.04) & (hsv[..., 1] > 0.55) & (hsv[..., 2] > 0.25)
-    return np.where(ok, cls, -1)
-
-
 @pytest.mark.browser
 @pytest.mark.skipif(not os.access(CHROMIUM, os.X_OK), reason=f"{CHROMIUM} absent: "
                     "install Debian's chromium to run the headless render test")
@@ -191,7 +170,7 @@ def test_headless_render_shows_three_arms_where_the_camera_puts_them(tmp_path):
         shot = screenshot(server.web_url, tmp_path / "scene.png", timeout=50, size=(w, h))
     img = mpimg.imread(shot.path)
     assert img.shape[:2] == (h, w)
-    cls = _hue_class(img)
+    cls = pixels.hue_class(img)
     names = list(ARM_COLORS)
     counts = {n: int((cls == i).sum()) for i, n in enumerate(names)}
     assert all(c > 0.003 * w * h for c in counts.values()), counts  # each arm is on screen
