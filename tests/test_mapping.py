@@ -146,3 +146,29 @@ def test_bad_model_file(tmp_path, body, fault):
         load_model(tmp_path / "absent.json")
     with pytest.raises(ModelError, match="unknown mapping"):
         fit_mapping("nope", None)
+
+
+def _coupled_subject(M):
+    p = SubjectParams(subject="hand", seed=11, mixing=M.tolist(), trial_coupling_sd=0.0,
+                      session_shift_sd=0.0, motor_noise=0.005, tremor_amp=0.001,
+                      trial_gain_sd=0.02, diag_balance_trial_sd=0.0)
+    rec = simulate(p, DEV)
+    blk = split_blocks(rec, DEV)["single1"]
+    models = {name: fit_mapping(name, rec, DEV) for name in ("kinematic", "ica")}
+    return evaluate_models(models, {"single1": blk})
+
+
+@pytest.mark.parametrize("kind", ["rotation", "symmetric"])
+def test_ica_fixes_rotational_coupling_only(kind):
+    """Each ICA row is matched to one DOF's calibration data, so on direction i it responds
+    like (M^T W M)_ji ~ M_ji + M_ij (docs/mapping.md): it cancels a coupling that is a rotation
+    of the x-y frame (M_xy = -M_yx) and doubles a symmetric one, where kinematic reads M_ji."""
+    M = np.eye(4)
+    s = 0.45  # beyond the 30 % band for kinematic in both cases
+    M[0, 1], M[1, 0] = (-s, s) if kind == "rotation" else (s, s)
+    acc = _coupled_subject(M)
+    kin, ica = acc["kinematic"]["set1"], acc["ica"]["set1"]
+    if kind == "rotation":
+        assert ica > 0.95 and ica > kin + 0.15, (kin, ica)
+    else:
+        assert ica < kin, (kin, ica)
