@@ -147,7 +147,9 @@ def test_cli_accuracy_and_readme(tmp_path, capsys):
                              "goals": latency_goals({})}))
     assert main(["bench", "readme", "--latency-json", str(l), "--accuracy-json", str(a), "--out", str(md)]) == 0
     text = md.read_text()
-    assert "| `floor_us` | 5.0 | 9.0 | 20.0 |" in text and "Measured on" in text
+    assert "(`floor_us`) | 5 us | 9 us | 20 us |" in text and "Measured on" in text
+    assert "(`cycle_us`) | not run |" in text          # a missing row says so, never a number
+    assert "direction identification accuracy" in text and "RCM error" in text
 
 
 def test_cli_readme_missing_json_is_a_one_line_error(tmp_path, capsys):

@@ -14,17 +14,18 @@ Rows (each a Summary of perf_counter_ns samples, or ``{"error": ...}`` if a stag
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import time
 import traceback
 
 import numpy as np
 import pinocchio as pin
 
+from .hil import bench_udp
+from .inputs import DT, _keep_engaged, forces_at, make_pipeline
 from .models import BenchArm, bench_arm
 from .rate import RateLimiter
 from .stats import summarize
+from .step import STEP_AXES, bench_step_delay
 
 #: Sample counts: (full, quick). The issue asks >= 60,000 paced cycles.
 COUNTS = {
@@ -35,28 +36,8 @@ COUNTS = {
     "udp": (20_000, 500),
 }
 
-DT = 1e-3  # s, the 1 kHz control period
-
-
 def n_of(key: str, quick: bool) -> int:
     return COUNTS[key][1 if quick else 0]
-
-
-# --------------------------------------------------------------------------- targets
-def circle_targets(home: pin.SE3, n: int, radius: float = 0.02, freq: float = 0.5,
-                   dt: float = DT) -> list[pin.SE3]:
-    """SE(3) targets: ``home`` translated along a horizontal circle (radius m, freq Hz).
-
-    A smooth moving target that exercises the IK the way a foot command does: every step
-    has a fresh target a few um away.
-    """
-    t = np.arange(n) * dt
-    out = []
-    for ti in t:
-        p = home.translation + radius * np.array(
-            [np.cos(2 * np.pi * freq * ti) - 1.0, np.sin(2 * np.pi * freq * ti), 0.0])
-        out.append(pin.SE3(home.rotation, p))
-    return out
 
 
 # --------------------------------------------------------------------------- floor
@@ -168,61 +149,6 @@ def _closed_loop(step, arm: BenchArm, targets) -> dict:
             "within_limits": inside}
 
 
-# --------------------------------------------------------------------------- pipeline rows
-def cohort_recording(k: int = 1):
-    """Subject k of the shipped (synthetic) cohort: (Recording, label)."""
-    from footteleop.paths import resolve_recording
-    from footteleop.recording import read_recording
-
-    path = resolve_recording(f"subject{k:02d}.csv")
-    rec = read_recording(path)
-    return rec, path.name + (" (synthetic)" if rec.synthetic else "")
-
-
-@functools.lru_cache(maxsize=4)
-def _subject(k: int):
-    """(recording, label, device, fitted default-mapping model, scene) of subject k, cached."""
-    from footteleop.device import FootInterface
-    from footteleop.mapping import DEFAULT_MAPPING, fit_mapping
-    from footteleop.robot import load_scene
-
-    rec, label = cohort_recording(k)
-    device = FootInterface.default()
-    return rec, label, device, fit_mapping(DEFAULT_MAPPING, rec, device), load_scene()
-
-
-def make_pipeline(sample_hz: float, filter_kind: str | None = None, k: int = 1):
-    """A fresh Pipeline with subject k's model (default mapping), for samples at ``sample_hz``.
-
-    Returns (pipeline, recording, label). ``filter_kind`` overrides [pipeline] filter.
-    """
-    from footteleop.teleop import Pipeline, PipelineConfig
-
-    rec, label, device, model, scene = _subject(k)
-    pcfg = PipelineConfig.load()
-    if filter_kind is not None:
-        pcfg = dataclasses.replace(pcfg, filter=filter_kind)
-    pipe = Pipeline(model, device=device, scene=scene, sample_hz=sample_hz, pipeline_config=pcfg)
-    return pipe, rec, f"{label}, mapping {model.name}, filter {pcfg.filter}"
-
-
-def forces_at(rec, rate_hz: float, n: int, start: float | None = None) -> np.ndarray:
-    """(n, 8) forces resampled (linear interpolation) at ``rate_hz`` from ``start`` s (default:
-    the first sample), wrapping around the recording if n cycles outlast it."""
-    t = np.asarray(rec.t, float)
-    F = np.asarray(rec.forces, float)
-    t0 = t[0] if start is None else start
-    tk = t0 + np.arange(n) / rate_hz
-    tk = t[0] + np.mod(tk - t[0], t[-1] - t[0])
-    return np.stack([np.interp(tk, t, F[:, j]) for j in range(F.shape[1])], axis=1)
-
-
-def _keep_engaged(pipe, o) -> None:
-    """An operator who (re-)engages the clutch as soon as the stream allows (as Pipeline.run)."""
-    if o.reason in ("disengaged", "input_loss"):
-        pipe.engage()
-
-
 def bench_cycle(n: int, paced: bool, warmup: int = 500) -> dict:
     """One Pipeline.step per cycle with a fresh sample every cycle (1 kHz input, the heavier
     case: the per-sample stages run every cycle), forces from subject01 resampled to 1 kHz.
@@ -291,193 +217,6 @@ def bench_scene(n: int, paced: bool = True, warmup: int = 500) -> dict:
     return {**summarize(samples).as_dict(), "arms": [pipe.arm.name] + [h.name for h in arms],
             "input": label, "hands": "ScriptedHands (suturing pattern)",
             "paced_hz": 1.0 / DT if paced else None}
-
-
-#: Step test: foot intent (x, y, phi, theta) at rest and after the step, as fractions of the
-#: device workspace; rest is inside the zero band (no command) but the foot is on the pedal
-#: (beyond the deadman's tolerance), the step lands well inside the elastic range.
-STEP_AXES = {"x": 0, "y": 1, "phi": 2, "theta": 3}
-STEP_REST, STEP_TO = 0.2, 0.6
-
-
-def _sensor_noise() -> float:
-    """The cohort's load-cell white noise sd, N (footteleop.subjects.SubjectParams default)."""
-    from footteleop.subjects import SubjectParams
-
-    return float(SubjectParams.__dataclass_fields__["sensor_noise_n"].default)
-
-
-def step_trial(filter_kind: str, seed: int, axis: str = "x", fs: float = 50.0,
-               noise_sd: float | None = None, rest_s: float = 2.0, hold_s: float = 3.0) -> dict:
-    """One foot-force step through a fresh Pipeline at 1 kHz, samples at ``fs`` (held between).
-
-    Forces: ``forces_from_intent`` at STEP_REST of the workspace on ``axis`` for rest_s, then at
-    STEP_TO for hold_s, plus white noise (noise_sd N, seeded) on every sample. Returns, from the
-    arrival of the first step sample: the delay until the tool tip has covered 50 % of its move
-    (move = mean tip over the last second minus the tip before the step), the same for the
-    command law's output r_target (before Ruckig) and for Ruckig's output r (before the IK), and
-    the tip jitter (RMS distance to the mean
-    tip, m) over the last second of the hold and over the last second of the rest.
-    """
-    noise_sd = _sensor_noise() if noise_sd is None else noise_sd
-    pipe, _, label = make_pipeline(fs, filter_kind)
-    dev = pipe.device
-    ws = np.asarray(dev.workspace, float)
-    j = STEP_AXES[axis]
-    rest, to = np.zeros(4), np.zeros(4)
-    rest[j], to[j] = STEP_REST * ws[j], STEP_TO * ws[j]
-    f_rest, f_to = dev.forces_from_intent(*rest), dev.forces_from_intent(*to)
-    rng = np.random.default_rng(seed)
-    per = int(round(1.0 / (fs * DT)))           # control cycles per sample
-    n_rest, n_hold = int(rest_s / DT) // per * per, int(hold_s / DT)
-    n = n_rest + n_hold
-    arm = pipe.arm
-    data, fid = arm.model.createData(), arm.tool_frame
-    tip = np.empty((n, 3))
-    cmd = np.empty((n, 4))
-    smooth = np.empty((n, 4))
-    for k in range(n):
-        f = None
-        if k % per == 0:
-            f = (f_rest if k < n_rest else f_to) + rng.normal(0.0, noise_sd, 8)
-        o = pipe.step(f, k * DT)
-        _keep_engaged(pipe, o)
-        pin.framesForwardKinematics(arm.model, data, o.q)
-        tip[k] = data.oMf[fid].translation
-        cmd[k] = o.r_target
-        smooth[k] = o.r
-    last = int(1.0 / DT)
-
-    def delay(x):                                 # x (n, d): displacement norm from before the step
-        d = np.linalg.norm(x[n_rest:] - x[n_rest - 1], axis=1)
-        move = np.linalg.norm(x[-last:].mean(axis=0) - x[n_rest - 1])
-        hit = np.nonzero(d >= 0.5 * move)[0]
-        return (hit[0] * DT if hit.size and move > 0 else float("nan")), move
-
-    def jitter(x):
-        return float(np.sqrt(np.mean(np.sum((x - x.mean(axis=0)) ** 2, axis=1))))
-
-    d_tip, move = delay(tip)
-    d_cmd, _ = delay(cmd)
-    d_smooth, _ = delay(smooth)
-    return {"tip_delay_s": d_tip, "cmd_delay_s": d_cmd, "smoothed_delay_s": d_smooth,
-            "tip_move_m": float(move),
-            "hold_jitter_m": jitter(tip[-last:]), "rest_jitter_m": jitter(tip[n_rest - last:n_rest]),
-            "label": label}
-
-
-def bench_step_delay(trials: int = 5, axes=("x",)) -> dict:
-    """``step_delay_ms`` and ``rest_jitter`` for our live filter and the paper's (moving average
-    of 9 at 50 Hz) in the same pipeline, same seeds, same noise: medians over trials x axes.
-
-    The headline ``rest_jitter`` is the tip jitter with the foot still at the step target (the
-    noise passes the mapping there); at home the zero band holds the tip exactly still for both.
-    """
-    from footteleop.teleop import PipelineConfig
-
-    ours = PipelineConfig.load().filter
-    res = {}
-    for name, kind in (("ours", ours), ("paper", "moving_average")):
-        rs = [step_trial(kind, seed, ax) for ax in axes for seed in range(trials)]
-        res[name] = {k: float(np.nanmedian([r[k] for r in rs])) for k in rs[0] if k != "label"}
-        res[name]["label"] = rs[0]["label"]
-    noise = _sensor_noise()
-    common = {"trials": trials, "axes": list(axes), "sample_hz": 50.0, "noise_sd_N": noise,
-              "step": f"{STEP_REST:g} -> {STEP_TO:g} of the workspace", "synthetic": True}
-    return {
-        "step_delay_ms": {"ours": 1e3 * res["ours"]["tip_delay_s"],
-                          "paper": 1e3 * res["paper"]["tip_delay_s"],
-                          "command_ours": 1e3 * res["ours"]["cmd_delay_s"],
-                          "command_paper": 1e3 * res["paper"]["cmd_delay_s"],
-                          "smoothed_ours": 1e3 * res["ours"]["smoothed_delay_s"],
-                          "smoothed_paper": 1e3 * res["paper"]["smoothed_delay_s"],
-                          "tip_move_mm": 1e3 * res["ours"]["tip_move_m"],
-                          "filters": {"ours": ours, "paper": "moving_average (9)"},
-                          "unit": "ms", **common},
-        "rest_jitter": {"ours": 1e6 * res["ours"]["hold_jitter_m"],
-                        "paper": 1e6 * res["paper"]["hold_jitter_m"],
-                        "at_home_ours": 1e6 * res["ours"]["rest_jitter_m"],
-                        "at_home_paper": 1e6 * res["paper"]["rest_jitter_m"],
-                        "unit": "um (tip, RMS)", **common},
-    }
-
-
-def _emulate(conn, t, F, port: int, rate: float, duration: float) -> None:
-    """Child process: run footteleop.input's Emulator to 127.0.0.1:port, report its epoch."""
-    from footteleop.input.emulator import Emulator
-
-    emu = Emulator(t, F, f"udp://127.0.0.1:{port}", rate=rate, duration=duration, loop=True)
-    emu.start()
-    while emu.epoch is None and emu.running():
-        time.sleep(1e-4)
-    conn.send(emu.epoch)
-    emu.wait()
-    sent, slips = emu.sent, emu.slips
-    emu.stop()
-    conn.send((sent, slips))
-
-
-def bench_udp(n: int, warmup: int = 500) -> dict:
-    """``hil_udp_us``: footteleop.input's Emulator, in its own process (as a device would be),
-    sends subject01's forces resampled to 1 kHz as binary datagrams to a UdpSource on 127.0.0.1;
-    the receiving loop blocks on each datagram and runs Pipeline.step on it. Latency = joint
-    command out minus the emulator's send time of that sample (its epoch + device clock; both
-    processes read the same CLOCK_MONOTONIC through perf_counter, Linux).
-
-    The emulator runs in a separate process because in a thread its 0.5 ms spin-wait holds the
-    GIL against the receiving loop, which then measures GIL hand-over, not the pipeline.
-    Lost datagrams are counted, not timed.
-    """
-    import multiprocessing as mp
-
-    from footteleop.input.udp import UdpSource
-
-    pipe, rec, label = make_pipeline(1.0 / DT)
-    src = UdpSource("udp://127.0.0.1:0", port=0)
-    src.connect()
-    ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe()
-    t = np.asarray(rec.t, float)
-    keep = t <= t[0] + (n + warmup) * DT + 1.0
-    proc = ctx.Process(target=_emulate, daemon=True,
-                       args=(child, t[keep], np.asarray(rec.forces, float)[keep], src.address[1],
-                             1.0 / DT, (n + warmup) * DT))
-    lat = np.empty(n, dtype=np.float64)
-    wire = np.empty(n, dtype=np.float64)
-    got = 0
-    try:
-        proc.start()
-        if not parent.poll(30.0):
-            raise RuntimeError("the emulator process did not start within 30 s")
-        epoch = parent.recv()
-        perf = time.perf_counter
-        while got < n + warmup:
-            s = src.read(timeout=0.5)
-            if s is None:
-                break                                       # the emulator stopped (or stalled)
-            o = pipe.step(s.forces, got * DT)
-            t_out = perf()
-            _keep_engaged(pipe, o)
-            if got >= warmup:
-                lat[got - warmup] = t_out - (epoch + s.t_device)
-                wire[got - warmup] = s.t_host - (epoch + s.t_device)
-            got += 1
-        sent, slips = parent.recv() if parent.poll(5.0) else (None, None)
-        stats = src.stats.as_dict()
-    finally:
-        src.disconnect()
-        proc.join(5.0)
-        if proc.is_alive():
-            proc.terminate()      # our own child, by handle
-            proc.join()
-    timed = max(0, got - warmup)
-    if timed == 0:
-        raise RuntimeError("no datagram arrived on the loopback socket")
-    return {**summarize(lat[:timed], scale=1e6).as_dict(), "input": label,
-            "send_to_receive_us": summarize(wire[:timed], scale=1e6).as_dict(),
-            "emulator_hz": 1.0 / DT, "sent": sent, "received": stats["received"],
-            "lost": stats["lost"], "rejected": stats["rejected"], "emulator_slips": slips,
-            "emulator": "separate process"}
 
 
 # --------------------------------------------------------------------------- the run

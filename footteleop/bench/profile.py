@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from .latency import DT, _keep_engaged, forces_at, make_pipeline
+from .inputs import DT, _keep_engaged, forces_at, make_pipeline
 
 STAGES = ("guard", "signal", "mapping", "modes", "command", "trajectory", "ik")
 
