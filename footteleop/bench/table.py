@@ -77,20 +77,30 @@ def _pair_cells(name: str, row: dict, unit: str) -> list[str]:
             "", f"{unit}; {note}"]
 
 
+#: The goals judged on each latency row (goals.latency_goals names).
+ROW_GOALS = {"cycle_us": ("cycle_p99", "cycle_p50_floor"), "scene_cycle_us": ("scene_p99",),
+             "ik_us": ("ik_vs_pink",), "step_delay_ms": ("step_delay", "step_delay_paper"),
+             "rest_jitter": ("rest_jitter",), "hil_udp_us": ("udp_p99",)}
+
+
 def latency_lines(result: dict) -> list[str]:
     rows = result["rows"]
+    goals = {g["goal"]: g for g in result["goals"]}
     body = []
     for name in LATENCY_ORDER + [k for k in rows if k not in LATENCY_ORDER]:
         if name not in rows:
             continue
         row = rows[name]
         if name in ("step_delay_ms", "rest_jitter"):
-            body.append(_pair_cells(name, row, row.get("unit", "ms" if name == "step_delay_ms" else "")))
+            cells = _pair_cells(name, row, row.get("unit", "ms" if name == "step_delay_ms" else ""))
         else:
-            body.append(row_cells(name, row))
+            cells = row_cells(name, row)
+        judged = [goals[g] for g in ROW_GOALS.get(name, ()) if g in goals]
+        cells.insert(5, ", ".join(verdict(g["met"]) for g in judged))
+        body.append(cells)
     out = [f"footteleop bench latency{' --quick' if result.get('quick') else ''}",
            *machine_lines(result["machine"]), "",
-           *grid(["row", "median", "p99", "max", "n", "note"], body), "", "goals:"]
+           *grid(["row", "median", "p99", "max", "n", "goal", "note"], body), "", "goals:"]
     for g in result["goals"]:
         detail = "" if g["met"] is None else f" ({fmt(g['value'], 2)} vs {fmt(g['limit'], 2)})"
         out.append(f"  {verdict(g['met']):8s} {g['text']}{detail}")
