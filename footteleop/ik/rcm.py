@@ -63,6 +63,10 @@ class RcmFrame:
         object.__setattr__(self, "_K", K)
         object.__setattr__(self, "_K2", K @ K)
         object.__setattr__(self, "_u", u)
+        # for pose_floats: Ru(tilt) R_ref = R_ref + sin(tilt) K R_ref + (1 - cos(tilt)) K^2 R_ref
+        object.__setattr__(self, "_flat", tuple(zip(ref.ravel().tolist(), (K @ ref).ravel().tolist(),
+                                                    (K @ K @ ref).ravel().tolist())))
+        object.__setattr__(self, "_c", tuple(self.trocar.tolist()))
         object.__setattr__(self, "beta0", math.acos(max(-1.0, min(1.0, -d0[2]))))
         object.__setattr__(self, "psi0", math.atan2(d0[1], d0[0]))
 
@@ -70,11 +74,28 @@ class RcmFrame:
         """Rotation by ``tilt`` about u (Rodrigues)."""
         return np.eye(3) + math.sin(tilt) * self._K + (1.0 - math.cos(tilt)) * self._K2
 
+    def pose_floats(self, pan: float, tilt: float, insertion: float, roll: float):
+        """(R, t) of the tool tip as plain floats: R row-major (9,), t (3,). The same rotation as
+        Rz(pan) Ru(tilt) R_ref Rz(roll), written out on scalars because at 1 kHz three 3x3
+        products of tiny NumPy arrays cost more than the arithmetic (docs/benchmarks.md)."""
+        st, vt = math.sin(tilt), 1.0 - math.cos(tilt)
+        x = [a + st * b + vt * c for a, b, c in self._flat]          # Ru(tilt) R_ref
+        cp, sp = math.cos(pan), math.sin(pan)
+        y0, y1, y2 = (cp * x[0] - sp * x[3], cp * x[1] - sp * x[4], cp * x[2] - sp * x[5])
+        y3, y4, y5 = (sp * x[0] + cp * x[3], sp * x[1] + cp * x[4], sp * x[2] + cp * x[5])
+        y6, y7, y8 = x[6], x[7], x[8]                                 # Rz(pan) on the left
+        cr, sr = math.cos(roll), math.sin(roll)                       # Rz(roll) on the right
+        R = (y0 * cr + y1 * sr, y1 * cr - y0 * sr, y2,
+             y3 * cr + y4 * sr, y4 * cr - y3 * sr, y5,
+             y6 * cr + y7 * sr, y7 * cr - y6 * sr, y8)
+        c = self._c
+        return R, (c[0] + insertion * y2, c[1] + insertion * y5, c[2] + insertion * y8)
+
     def rotation_translation(self, r) -> tuple[np.ndarray, np.ndarray]:
         """(R, t) of the tool tip for r (4,), as arrays (no SE3 allocation)."""
-        exp3, ez = pin.exp3, _EZ
-        R = exp3(r[0] * ez) @ exp3(r[1] * self._u) @ self.ref @ exp3(r[3] * ez)
-        return R, self.trocar + r[2] * R[:, 2]
+        pan, tilt, ins, roll = (float(v) for v in r)
+        R, t = self.pose_floats(pan, tilt, ins, roll)
+        return np.array(R).reshape(3, 3), np.array(t)
 
     def to_pose(self, r) -> pin.SE3:
         R, t = self.rotation_translation(r)

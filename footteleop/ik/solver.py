@@ -62,8 +62,6 @@ from scipy.linalg import lapack
 
 from .rcm import RcmFrame
 
-_EYE5 = np.eye(5)
-
 DEFAULTS = {
     "dt": 1e-3, "velocity_scale": 0.9, "position_margin": math.radians(1.0),
     "rcm_weight": 10.0, "roll_length": 0.10, "damping": 1e-4, "singular_damping": 0.01,
@@ -134,11 +132,23 @@ class RcmIK:
         T[5, 5] = wl
         self._T, self._wr, self._wl = T, wr, wl
         self._e = np.zeros(6)
+        # per-cycle buffers (the hot path allocates only its results): Hb = [J_w; z] (7, nq),
+        # so one product Hb Hb^T gives J_w J_w^T, J_w z and z^T z; P holds it; Js the scaled J
+        nq = self.nq
+        self._Hb = np.zeros((7, nq))
+        self._P = np.zeros((7, 7))
+        self._B = np.zeros((5, 3))
+        self._Js = np.zeros((6, nq))
+        self._c = tuple(self.trocar.tolist())
+        if self.rcm_limits is not None:
+            self._r_lo = tuple(self.rcm_limits[:, 0].tolist())
+            self._r_hi = tuple(self.rcm_limits[:, 1].tolist())
         self._lam0 = p["damping"] ** 2
         self._lams = p["singular_damping"] ** 2
         self._kp = p["posture_gain"] * self.dt
         self._kl_z = p["limit_gain"] * self.dt / self._zone
         self._neg_zone = -self._zone
+        self._neg_v_step = -self.v_step
         L = p["singular_length"]
         self._lscale = np.array([1.0, 1.0, 1.0, L, L, L])[:, None]
         self.manip_home = self._manipulability(self.q_home)
@@ -156,16 +166,22 @@ class RcmIK:
     def target(self, r) -> tuple[np.ndarray, np.ndarray]:
         """(R*, t*) for RCM coordinates r (4,), clamped to ``rcm_limits`` and always to
         ``min_insertion <= insertion <= shaft_length - shaft_reserve`` (m)."""
-        r = np.asarray(r, float)
+        R, t = self._target_floats(r)
+        return np.array(R).reshape(3, 3), np.array(t)
+
+    def _target_floats(self, r):
+        """``target`` on plain floats: (R* row-major (9,), t* (3,)) (RcmFrame.pose_floats)."""
+        pan, tilt, ins, roll = r.tolist() if isinstance(r, np.ndarray) else (float(v) for v in r)
         if self.rcm_limits is not None:
-            r = np.minimum(np.maximum(r, self.rcm_limits[:, 0]), self.rcm_limits[:, 1])
-        ins = float(r[2])
-        if not self._ins_lo <= ins <= self._ins_hi:
-            # physical bound, always: the shaft must stay in the trocar (at zero insertion the RCM
-            # and tip rows coincide and the task is singular; beyond it the RCM is off the shaft)
-            r = r.copy()
-            r[2] = min(max(ins, self._ins_lo), self._ins_hi)
-        return self.rcm.rotation_translation(r)
+            lo, hi = self._r_lo, self._r_hi
+            pan = min(max(pan, lo[0]), hi[0])
+            tilt = min(max(tilt, lo[1]), hi[1])
+            ins = min(max(ins, lo[2]), hi[2])
+            roll = min(max(roll, lo[3]), hi[3])
+        # physical bound, always: the shaft must stay in the trocar (at zero insertion the RCM
+        # and tip rows coincide and the task is singular; beyond it the RCM is off the shaft)
+        ins = min(max(ins, self._ins_lo), self._ins_hi)
+        return self.rcm.pose_floats(pan, tilt, ins, roll)
 
     def home_rcm(self) -> np.ndarray:
         """r at q_home: (0, 0, home insertion, 0)."""
@@ -176,33 +192,35 @@ class RcmIK:
     def step(self, q: np.ndarray, target) -> IKResult:
         """One cycle from q toward ``target``: RCM coordinates r (4,) or a tool pose (pin.SE3)."""
         if isinstance(target, pin.SE3):
-            Rt, tt = target.rotation, target.translation
+            Rt, tt = target.rotation.ravel().tolist(), target.translation.tolist()
         else:
-            Rt, tt = self.target(target)
+            Rt, tt = self._target_floats(target)
         return self._step(np.asarray(q, float), Rt, tt)
 
-    @staticmethod
-    def _solve(Jw, e, z, mu2):
-        """The three shares (dqt, dqr, dqp) of the step for the columns in Jw (6, k): level 1
-        (RCM + tip), level 2 (roll), level 3 (posture z); module docstring."""
-        J1, j2 = Jw[:5], Jw[5]
-        G = Jw @ Jw.T                      # J1 J1^T, J1 j2^T and j2 j2^T in one product
-        A = G[:5, :5] + mu2 * _EYE5
-        B = np.empty((5, 3))
+    def _solve(self, Hb, e, mu2):
+        """The three shares (dqt, dqr, dqp) of the step for the columns in Hb = [J_w; z]
+        (7, k): level 1 (RCM + tip), level 2 (roll), level 3 (posture z); module docstring."""
+        P = self._P
+        np.dot(Hb, Hb.T, out=P)            # J1 J1^T, J1 j2^T, j2 j2^T, J1 z and j2 z in one product
+        A = P[:5, :5]
+        d = P.reshape(-1)[:40:8]           # the first five diagonal entries: A = J1 J1^T + mu2 I
+        d += mu2
+        B = self._B
         B[:, 0] = e[:5]
-        B[:, 1] = G[:5, 5]
-        B[:, 2] = J1 @ z
+        B[:, 1:] = P[:5, 5:]               # J1 j2^T, J1 z
         _, X, info = lapack.dposv(A, B)
         if info != 0:  # not positive definite in floating point (rank loss after clamping joints)
+            A = A.copy()
             A.flat[::6] += 1e-9 * (1.0 + A.trace())
             X = np.linalg.lstsq(A, B, rcond=None)[0]
+        J1, j2, z = Hb[:5], Hb[5], Hb[6]
         JX = J1.T @ X
         jt = j2 - JX[:, 1]                 # N1 j2^T
-        n1z = z - JX[:, 2]                 # N1 z
-        g = G[5, :5] @ X                   # j2 J1^T X
+        g0, _, g2 = (P[5, :5] @ X).tolist()  # j2 J1^T X
         den = float(jt @ jt) + mu2
-        dqr = jt * ((e[5] - g[0]) / den)   # j2 dqt = g[0]
-        dqp = n1z - jt * ((float(j2 @ z) - g[2]) / den)
+        dqr = jt * ((e[5] - g0) / den)     # j2 dqt = g0
+        dqp = z - JX[:, 2]                 # N1 z
+        dqp -= jt * ((P[5, 6] - g2) / den)
         return JX[:, 0], dqr, dqp
 
     @staticmethod
@@ -217,26 +235,45 @@ class RcmIK:
         return 1.0 if m >= 1.0 else max(0.0, m)
 
     def _step(self, q, Rt, tt) -> IKResult:
+        """One step from q (nq,) to the target R* (row-major, 9 floats), t* (3 floats).
+
+        The 3-vector algebra (w, e_p, the roll error) is done on Python floats and the per-joint
+        work in a few NumPy calls on preallocated buffers: on arrays this small each NumPy call
+        costs ~0.3-1 us of overhead, more than its arithmetic (docs/benchmarks.md)."""
         m, d, f = self.model, self.data, self.frame
         pin.computeJointJacobians(m, d, q)                 # forward kinematics included
-        M = pin.updateFramePlacement(m, d, f)
-        R, t = M.rotation, M.translation
+        (r00, r01, r02, tx), (r10, r11, r12, ty), (r20, r21, r22, tz), _ = \
+            pin.updateFramePlacement(m, d, f).homogeneous.tolist()
         J = pin.getFrameJacobian(m, d, f, pin.LOCAL)
-        RT = R.T
-        w = RT @ (self.trocar - t)                          # trocar in the tool frame
-        ep = RT @ (tt - t)                                  # tip error in the tool frame
-        Mr = RT @ Rt
-        eroll = math.atan2(Mr[1, 0] - Mr[0, 1], Mr[0, 0] + Mr[1, 1])
-        wx, wy, wz = w.tolist()
+        # w = R^T (c - t): the trocar in the tool frame; e_p = R^T (t* - t): the tip error
+        cx, cy, cz = self._c
+        dx, dy, dz = cx - tx, cy - ty, cz - tz
+        wx = r00 * dx + r10 * dy + r20 * dz
+        wy = r01 * dx + r11 * dy + r21 * dz
+        wz = r02 * dx + r12 * dy + r22 * dz
+        dx, dy, dz = tt[0] - tx, tt[1] - ty, tt[2] - tz
+        ep0 = r00 * dx + r10 * dy + r20 * dz
+        ep1 = r01 * dx + r11 * dy + r21 * dz
+        ep2 = r02 * dx + r12 * dy + r22 * dz
+        # roll error: the angle about z of Mr = R^T R* (only its top-left 2x2 block is needed)
+        a00, a01, _, a10, a11, _, a20, a21, _ = Rt
+        m00 = r00 * a00 + r10 * a10 + r20 * a20
+        m01 = r00 * a01 + r10 * a11 + r20 * a21
+        m10 = r01 * a00 + r11 * a10 + r21 * a20
+        m11 = r01 * a01 + r11 * a11 + r21 * a21
+        eroll = math.atan2(m10 - m01, m00 + m11)
         rcm_err = math.hypot(wx, wy)
-        tip_err = math.sqrt(ep @ ep)
+        tip_err = math.sqrt(ep0 * ep0 + ep1 * ep1 + ep2 * ep2)
 
         # singularity measure: the arm's own tip Jacobian, angular rows times a length
-        Js = J * self._lscale
+        Js = np.multiply(J, self._lscale, out=self._Js)
         c, info = lapack.dpotrf(Js @ Js.T)
         # sqrt(det(Js Js^T)) relative to home; a failed factorisation means (numerically) singular
-        manip = (c[0, 0] * c[1, 1] * c[2, 2] * c[3, 3] * c[4, 4] * c[5, 5] / self.manip_home
-                 if info == 0 else 0.0)
+        if info == 0:
+            c0, c1, c2, c3, c4, c5 = c.diagonal().tolist()
+            manip = c0 * c1 * c2 * c3 * c4 * c5 / self.manip_home
+        else:
+            manip = 0.0
         if manip >= self._m_slow:
             scale, mu2 = 1.0, self._lam0
         else:
@@ -244,32 +281,36 @@ class RcmIK:
             scale = 1.0 - a * (1.0 - self._s_min)
             mu2 = self._lam0 + self._lams * a * a
 
-        T, wr = self._T, self._wr
+        T, wr, Hb = self._T, self._wr, self._Hb
         T[0, 4], T[0, 5] = wr * wz, -wr * wy
         T[1, 3], T[1, 5] = -wr * wz, wr * wx
-        Jw = T @ J
+        np.dot(T, J, out=Hb[:6])                            # J_w = T J
         e = self._e
-        e[0], e[1] = wr * wx, wr * wy
-        e[2:5] = ep * (scale * (min(1.0, self._tip_max / tip_err) if tip_err > 0.0 else 1.0))
+        k = scale * (min(1.0, self._tip_max / tip_err) if tip_err > 0.0 else 1.0)
+        e[0], e[1], e[2], e[3], e[4] = wr * wx, wr * wy, ep0 * k, ep1 * k, ep2 * k
         e[5] = self._wl * scale * max(-self._roll_max, min(self._roll_max, eroll))
 
         # step box (position soft box and velocity), and the nullspace posture / limit push
         pl = self.q_lo - q
         ph = self.q_hi - q
         vs = self.v_step
-        z = self._kp * (self.q_home - q)
-        if (pl > self._neg_zone).any() or (ph < self._zone).any():
+        z = Hb[6]
+        np.subtract(self.q_home, q, out=z)
+        z *= self._kp
+        # builtin max/min of a list: a NumPy reduction on 7 numbers costs ~0.7 us each
+        if max(pl.tolist()) > self._neg_zone or min(ph.tolist()) < self._zone:
             z += self._kl_z * (np.maximum(0.0, pl + self._zone) - np.maximum(0.0, self._zone - ph))
 
-        dqt, dqr, dqp = self._solve(Jw, e, z, mu2)
+        dqt, dqr, dqp = self._solve(Hb, e, mu2)
         dq = dqt + dqr
         dq += dqp
         # the step box of both limits (lo > 0 or hi < 0 only if q started outside the soft box)
         hi = np.minimum(ph, vs)
-        lo = np.maximum(pl, -vs)
-        limited = bool((dq > hi).any() or (dq < lo).any())
+        lo = np.maximum(pl, self._neg_v_step)
+        # dq > hi anywhere <=> max(dq - hi) > 0 (exact in IEEE arithmetic)
+        limited = max((dq - hi).tolist()) > 0.0 or min((dq - lo).tolist()) < 0.0
         if limited:
-            dq = self._limit(Jw, e, z, mu2, dqt, dqr, dqp, pl, ph, vs)
+            dq = self._limit(Hb, e, mu2, dqt, dqr, dqp, pl, ph, vs)
             # 3. guarantee: clip to the box (a no-op unless q started outside the soft box)
             np.maximum(hi, -vs, out=hi)
             np.minimum(np.maximum(dq, np.minimum(lo, hi), out=dq), hi, out=dq)
@@ -286,13 +327,14 @@ class RcmIK:
         dq += self._fit(dq, dqp, vs) * dqp
         return dq
 
-    def _limit(self, Jw, e, z, mu2, dqt, dqr, dqp, pl, ph, vs):
+    def _limit(self, Hb, e, mu2, dqt, dqr, dqp, pl, ph, vs):
         """Velocity (``_combine``) then position: joints whose combined step would cross their
         bound are fixed there (a forced part of level 1) and the three levels re-solved with
-        the others; repeated until none crosses (at most nq passes)."""
+        the others; repeated until none crosses (at most nq passes). Hb = [J_w; z]."""
         fixed = np.zeros(self.nq, bool)
         held = np.zeros(self.nq)
         dq = self._combine(dqt, dqr, dqp, vs)
+        Jw = Hb[:6]
         for _ in range(self.nq):
             over, under = dq > ph, dq < pl
             viol = (over | under) & ~fixed
@@ -304,7 +346,7 @@ class RcmIK:
             free = ~fixed
             if not free.any():
                 return held.copy()
-            a, b, c = self._solve(Jw[:, free], e - Jw[:, fixed] @ held[fixed], z[free], mu2)
+            a, b, c = self._solve(Hb[:, free], e - Jw[:, fixed] @ held[fixed], mu2)
             dqt, dqr, dqp = held.copy(), np.zeros(self.nq), np.zeros(self.nq)
             dqt[free], dqr[free], dqp[free] = a, b, c
             dq = self._combine(dqt, dqr, dqp, vs)
