@@ -69,6 +69,11 @@ class Command:
         self.out = CommandOutput(self.law.r, self.law.w, np.zeros(n, bool), np.zeros(4, bool),
                                  np.zeros(n))
         self._excess = np.zeros(4)
+        # the last fresh sample as Python floats / bools for the per-cycle float path
+        self._u_f = [0.0] * n
+        self._excess_f = [0.0] * 4
+        self._rate_src = self._source.tolist()
+        self._rate_f = [False] * n
         self._t_last: float | None = None
         self.reset(r_home)
 
@@ -77,6 +82,9 @@ class Command:
         self.clutch.reset()
         self.deadman.reset()
         self._excess[:] = 0.0
+        self._u_f = [0.0] * len(self._u_f)
+        self._excess_f = [0.0] * 4
+        self._rate_f = [False] * len(self._rate_f)
         self.out.u[:] = 0.0
         self.out.isometric[:] = False
         self.out.rate_mode[:] = False
@@ -99,9 +107,16 @@ class Command:
         out = self.out
         fresh = m is not None and not fault
         if fresh:
-            out.u[:] = self.deadband.step(m)
-            self._excess[:] = excess
+            # keep the sample as floats for the held cycles too (the law runs on floats)
+            m = m.tolist() if isinstance(m, np.ndarray) else [float(v) for v in m]
+            self._u_f = u = self.deadband.step_floats(m)
+            out.u[:] = u
+            self._excess_f = ex = (excess.tolist() if isinstance(excess, np.ndarray)
+                                   else [float(v) for v in excess])
+            self._excess[:] = ex
             out.isometric[:] = isometric
+            iso = out.isometric.tolist()
+            self._rate_f = [iso[i] for i in self._rate_src]   # rate mode: iso of the source DOF
             out.foot_on = self.deadman.step(forces, t)
             self._have = True
         dt = 0.0 if self._t_last is None else t - self._t_last
@@ -115,8 +130,8 @@ class Command:
                 self.law.latch(out.u, t)
             elif transition == "resume":
                 self.law.resume(t)
-            self.law.step(out.u, self._excess, t, dt)
-            np.take(out.isometric, self._source, out=out.rate_mode)
+            self.law.step_floats(self._u_f, self._excess_f, t, dt)
+            out.rate_mode[:] = self._rate_f
         out.reason = reason
         out.hold = bool(reason)
         out.engaged = self.clutch.engaged

@@ -40,7 +40,9 @@ class Deadband:
         self._inv_hi = 1.0 / (1.0 - self.hi)
         self._inv_lo = 1.0 / (1.0 + self.lo)
         self._u = np.zeros(len(self.source))
-        self._a = np.zeros(len(self.source))
+        # (source, lo, hi, 1/(1 - hi), 1/(1 + lo)) per coordinate for the float path
+        self._consts = list(zip(self.source.tolist(), self.lo.tolist(), self.hi.tolist(),
+                                self._inv_hi.tolist(), self._inv_lo.tolist()))
 
     @classmethod
     def from_config(cls, axes, zero_band=None, scale: float = 1.0) -> "Deadband":
@@ -63,18 +65,23 @@ class Deadband:
 
     def step(self, m) -> np.ndarray:
         """Foot command u (4,) for one mapping output m (4,) in D order."""
-        u, a = self._u, self._a
-        np.take(m, self.source, out=u)
-        np.subtract(u, self.hi, out=a)
-        np.maximum(a, 0.0, out=a)
-        a *= self._inv_hi
-        u -= self.lo
-        np.minimum(u, 0.0, out=u)
-        u *= self._inv_lo
-        u += a
-        np.minimum(u, 1.0, out=u)
-        np.maximum(u, -1.0, out=u)
-        return u
+        m = m.tolist() if isinstance(m, np.ndarray) else [float(v) for v in m]
+        self._u[:] = self.step_floats(m)
+        return self._u
+
+    def step_floats(self, m: list) -> list:
+        """:meth:`step` on a list of floats (the pipeline's path: 4 numbers are cheaper as
+        Python floats than as NumPy calls); NaN passes through as in the array form."""
+        out = []
+        for src, lo, hi, inv_hi, inv_lo in self._consts:
+            x = m[src]
+            a = x - hi
+            a = (0.0 if a < 0.0 else a) * inv_hi
+            u = x - lo
+            u = (0.0 if u > 0.0 else u) * inv_lo + a
+            u = 1.0 if u > 1.0 else u
+            out.append(-1.0 if u < -1.0 else u)
+        return out
 
     def batch(self, m) -> np.ndarray:
         """(n, 4) foot commands; the same numbers as :meth:`step` row by row."""

@@ -40,7 +40,7 @@ class Deadman:
         d = self._d
         np.subtract(forces, self.home, out=d)
         np.abs(d, out=d)
-        dev = float(d.max())
+        dev = max(d.tolist())          # builtin max: a NumPy reduction on 8 numbers costs more
         if dev > self.release:
             self.foot_on = True
             self._quiet_since = None

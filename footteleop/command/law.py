@@ -56,6 +56,11 @@ class HybridLaw:
         self._inv_brake = (1.0 / (self.rate_max * limit_brake) if limit_brake > 0
                            else np.full(len(self.lo), np.inf))
         n = len(self.lo)
+        # the per-cycle step runs on Python floats (4 coordinates: each NumPy call on a (4,)
+        # array costs more than its arithmetic); the arrays below stay the public state
+        self._consts = list(zip(self.source.tolist(), self.sg.tolist(), self.sk.tolist(),
+                                self.rate_max.tolist(), self.lo.tolist(), self.hi.tolist(),
+                                np.broadcast_to(self._inv_brake, (n,)).tolist()))
         self.r0 = np.zeros(n)
         self.u0 = np.zeros(n)
         self.rho = np.zeros(n)
@@ -96,45 +101,48 @@ class HybridLaw:
         return self.r, self.w
 
     def step(self, u, excess, t: float, dt: float):
-        raw, a, b, w = self._raw, self._a, self._b, self.w
-        # r_raw before this step's integration: r0 + s g (u - u0) + rho
-        np.subtract(u, self.u0, out=raw)
-        raw *= self.sg
-        raw += self.r0
-        raw += self.rho
-        # rate part: clip(s k e, +-w_max) * ramp
-        np.take(excess, self.source, out=w)
-        w *= self.sk
-        np.minimum(w, self.rate_max, out=w)
-        np.maximum(w, -self.rate_max, out=w)
+        u = u.tolist() if isinstance(u, np.ndarray) else [float(v) for v in u]
+        e = excess.tolist() if isinstance(excess, np.ndarray) else [float(v) for v in excess]
+        return self.step_floats(u, e, t, dt)
+
+    def step_floats(self, u: list, excess: list, t: float, dt: float):
+        """:meth:`step` with u (4,) and excess (4,) as lists of floats (the pipeline's path).
+
+        Per coordinate, in the order of the equations in the module docstring; min/max are
+        written as comparisons that, like np.minimum/np.maximum, pass a NaN through."""
+        ramp = 1.0
         if self.engage_ramp > 0:
             ramp = (t - self.t_latch) / self.engage_ramp
+        r_out, w_out, rho_out = [], [], []
+        for (src, sg, sk, wm, lo, hi, ib), uj, u0, r0, rho in zip(
+                self._consts, u, self.u0.tolist(), self.r0.tolist(), self.rho.tolist()):
+            raw = (uj - u0) * sg + r0 + rho          # r_raw before this step's integration
+            w = excess[src] * sk                     # rate part: clip(s k e, +-w_max) * ramp
+            w = wm if w > wm else w
+            w = -wm if w < -wm else w
             if ramp < 1.0:
-                w *= max(ramp, 0.0)
-        # brake zone and conditional integration at the limits
-        np.subtract(self.hi, raw, out=a)
-        a *= self._inv_brake
-        np.minimum(a, 1.0, out=a)
-        np.maximum(a, 0.0, out=a)
-        a *= self.rate_max                       # largest allowed outward (+) rate
-        np.subtract(raw, self.lo, out=b)
-        b *= self._inv_brake
-        np.minimum(b, 1.0, out=b)
-        np.maximum(b, 0.0, out=b)
-        b *= self.rate_max                       # largest allowed outward (-) rate, magnitude
-        np.minimum(w, a, out=w)
-        np.negative(b, out=b)
-        np.maximum(w, b, out=w)
-        # integrate and saturate
-        np.multiply(w, dt, out=a)
-        self.rho += a
-        raw += a
-        np.minimum(raw, self.hi, out=self.r)
-        np.maximum(self.r, self.lo, out=self.r)
-        # a coordinate held on a limit by the clip has no rate velocity
-        np.not_equal(self.r, raw, out=a)          # 1.0 where clipped
-        np.subtract(1.0, a, out=a)
-        w *= a
+                w *= ramp if ramp > 0.0 else 0.0
+            a = (hi - raw) * ib                      # brake zone: largest outward (+) rate
+            a = 1.0 if a > 1.0 else a
+            a = (0.0 if a < 0.0 else a) * wm
+            b = (raw - lo) * ib                      # largest outward (-) rate, magnitude
+            b = 1.0 if b > 1.0 else b
+            b = -((0.0 if b < 0.0 else b) * wm)
+            w = w if w <= a else a
+            w = w if w >= b else b
+            a = w * dt                               # integrate and saturate
+            rho += a
+            raw += a
+            r = hi if raw > hi else raw
+            r = lo if r < lo else r
+            if r != raw:                             # held on a limit by the clip: no rate velocity
+                w *= 0.0
+            r_out.append(r)
+            w_out.append(w)
+            rho_out.append(rho)
+        self.r[:] = r_out
+        self.w[:] = w_out
+        self.rho[:] = rho_out
         return self.r, self.w
 
     def batch(self, u, excess, t, dt) -> tuple[np.ndarray, np.ndarray]:
