@@ -151,7 +151,10 @@ class TrajectoryStage:
     def step(self, target, target_velocity, rate_mode):
         if self.velocity_interface:
             self._vm[:] = rate_mode
-        p, v, a = self.smoother.step(target, target_velocity, self._vm)
+        # lists in and out: Ruckig's Python API takes and returns lists (no array round trip)
+        p, v, a = self.smoother.step_lists(np.asarray(target, float).tolist(),
+                                           np.asarray(target_velocity, float).tolist(),
+                                           self._vm.tolist())
         self.position[:] = p
         self.velocity[:] = v
         self.acceleration[:] = a

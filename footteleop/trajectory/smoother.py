@@ -20,6 +20,7 @@ code. The next good cycle continues from that state, so a transient error causes
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -58,8 +59,9 @@ class Smoother:
         inp.max_acceleration = self.a_max.tolist()
         inp.max_jerk = self.j_max.tolist()
         inp.synchronization = Synchronization.No
-        self._modes = np.zeros(self.dofs, bool)
+        self._modes = [False] * self.dofs
         inp.per_dof_control_interface = [_POS] * self.dofs
+        self._v_lim = self.v_max.tolist()
         self.errors = 0
         self.last_result = Result.Finished
         self.reset(np.zeros(self.dofs) if position is None else position)
@@ -74,13 +76,13 @@ class Smoother:
         inp.current_position, inp.current_velocity, inp.current_acceleration = p.tolist(), v.tolist(), a.tolist()
         inp.target_position, inp.target_velocity = p.tolist(), z.tolist()
         inp.target_acceleration = z.tolist()
-        self._state = (p.copy(), v.copy(), a.copy())
+        self._state = (p.tolist(), v.tolist(), a.tolist())
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(position, velocity, acceleration) of the last output."""
+        """(position, velocity, acceleration) of the last output (new arrays)."""
         p, v, a = self._state
-        return p.copy(), v.copy(), a.copy()
+        return np.array(p), np.array(v), np.array(a)
 
     def step(self, target_position, target_velocity=None, velocity_mode=None):
         """One cycle -> (position, velocity, acceleration), each (dofs,).
@@ -89,29 +91,41 @@ class Smoother:
         its target position; False: it moves to ``target_position[i]`` and arrives with
         ``target_velocity[i]`` (0 by default). Target velocities are clipped to +-v_max.
         """
+        tp = np.asarray(target_position, float).tolist()
+        tv = [0.0] * self.dofs if target_velocity is None else \
+            np.asarray(target_velocity, float).tolist()
+        vm = None if velocity_mode is None else np.asarray(velocity_mode, bool).tolist()
+        self.step_lists(tp, tv, vm)
+        return self.state
+
+    def step_lists(self, tp: list, tv: list, vm: list | None = None):
+        """:meth:`step` on lists of floats (and bools), returning the state as lists (kept by
+        the smoother: do not modify). The pipeline's path: Ruckig takes and gives lists, so
+        no NumPy round trip is needed at 1 kHz."""
         inp, out = self._inp, self._out
-        tp = np.asarray(target_position, float)
-        tv = np.zeros(self.dofs) if target_velocity is None else np.asarray(target_velocity, float)
-        if velocity_mode is not None:
-            vm = np.asarray(velocity_mode, bool)
-            if not np.array_equal(vm, self._modes):
-                self._modes = vm.copy()
-                inp.per_dof_control_interface = [_VEL if m else _POS for m in vm]
-        if not (np.all(np.isfinite(tp)) and np.all(np.isfinite(tv))):
-            return self._hold(Result.ErrorInvalidInput)
-        inp.target_position = tp.tolist()
+        if vm is not None and vm != self._modes:
+            self._modes = list(vm)
+            inp.per_dof_control_interface = [_VEL if m else _POS for m in vm]
+        isfinite = math.isfinite
+        if not (all(map(isfinite, tp)) and all(map(isfinite, tv))):
+            self._hold(Result.ErrorInvalidInput)
+            return self._state
+        inp.target_position = tp
         # Ruckig rejects a target velocity beyond v_max; a rate command that large means "full speed"
-        inp.target_velocity = np.minimum(np.maximum(tv, -self.v_max), self.v_max).tolist()
+        inp.target_velocity = [(vl if v > vl else -vl if v < -vl else v)
+                               for v, vl in zip(tv, self._v_lim)]
         try:
             res = self._otg.update(inp, out)
         except RuckigError:
-            return self._hold(Result.ErrorInvalidInput)
+            self._hold(Result.ErrorInvalidInput)
+            return self._state
         if int(res) < 0:
-            return self._hold(res)
+            self._hold(res)
+            return self._state
         self.last_result = res
         out.pass_to_input(inp)
-        self._state = (np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration))
-        return self.state
+        self._state = (out.new_position, out.new_velocity, out.new_acceleration)
+        return self._state
 
     def _hold(self, res):
         self.errors += 1
