@@ -155,3 +155,14 @@ def test_cli_accuracy_and_readme(tmp_path, capsys):
 def test_cli_readme_missing_json_is_a_one_line_error(tmp_path, capsys):
     assert main(["bench", "readme", "--latency-json", str(tmp_path / "none.json"), "--accuracy-json", "x"]) == 2
     assert "JSON not found" in capsys.readouterr().err
+
+
+def test_cli_bad_output_folder_fails_before_running(tmp_path, capsys, monkeypatch):
+    from footteleop.bench import report
+
+    def boom(*a, **k):
+        raise AssertionError("the benchmark ran although its output folder is missing")
+
+    monkeypatch.setattr(report, "latency", boom)
+    assert main(["bench", "latency", "--json", str(tmp_path / "no" / "x.json")]) == 2
+    assert "does not exist" in capsys.readouterr().err

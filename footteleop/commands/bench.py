@@ -58,8 +58,20 @@ def _read_json(path: str) -> dict:
         raise BenchError(f"{path}: not a readable bench JSON ({exc}); regenerate it with footteleop bench") from None
 
 
+def _check_dir(path: Path, flag: str) -> None:
+    """Fail before a long run, not after it, when the output folder does not exist."""
+    folder = path.resolve().parent
+    if not folder.is_dir():
+        raise BenchError(f"{path}: folder {folder} does not exist; create it or give another {flag}")
+
+
 def run(args) -> int:
     from ..bench import report
+
+    if args.json:
+        _check_dir(Path(args.json), "--json PATH")
+    if args.what == "readme":
+        _check_dir(Path(args.out) if args.out else report.default_results_path(), "--out PATH")
 
     if args.what == "readme":
         lat = _read_json(args.latency_json) if args.latency_json else report.latency(args.quick, _progress)
