@@ -46,8 +46,8 @@ def bench_floor(n: int, arm: BenchArm | None = None) -> dict:
 
     ``computeFrameJacobian`` runs the forward pass over the frame's support (it fills
     ``data.oMi``), ``updateFramePlacement`` then gives the tool pose: the least work that yields
-    pose and Jacobian. Ruckig tracks a target that moves every cycle, so it replans every call,
-    as the trajectory stage does while the foot moves.
+    pose and Jacobian. Ruckig (the scene's [trajectory] limits) tracks a target that moves every
+    cycle, so it replans every call, as the trajectory stage does while the foot moves.
     """
     import ruckig
 
@@ -57,9 +57,10 @@ def bench_floor(n: int, arm: BenchArm | None = None) -> dict:
     qs = arm.q_home + 0.05 * rng.standard_normal((256, model.nq))
     otg = ruckig.Ruckig(4, DT)
     inp, out = ruckig.InputParameter(4), ruckig.OutputParameter(4)
-    inp.max_velocity = [0.05, 0.05, 1.0, 1.0]
-    inp.max_acceleration = [1.0, 1.0, 10.0, 10.0]
-    inp.max_jerk = [50.0, 50.0, 500.0, 500.0]
+    tr = arm.scene.trajectory                      # the pipeline's own Ruckig limits
+    inp.max_velocity = list(tr["v_max"])
+    inp.max_acceleration = list(tr["a_max"])
+    inp.max_jerk = list(tr["j_max"])
     targets = 0.01 * np.sin(np.arange(n)[:, None] * 2e-3 + np.arange(4)[None, :])
     LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     samples = np.empty(n, dtype=np.int64)
@@ -117,7 +118,7 @@ def bench_ik_pair(n: int, arm: BenchArm | None = None) -> dict[str, dict]:
     ours = _closed_loop(lambda q, T: ik.step(q, T).q, arm, targets)
     theirs = _closed_loop(peer.step, arm, targets)
     return {
-        "ik_us": {**ours, "task": "RcmIK: RCM (2) + tip (3) + roll (1), DLS, limits"},
+        "ik_us": {**ours, "task": "RcmIK: RCM + tip > roll > posture (damped least squares), position + velocity limits"},
         "peer_pink_us": {**theirs, "solver": "daqp",
                          "task": "pink FrameTask (pose) + PostureTask 1e-3, ConfigurationLimit + VelocityLimit"},
     }
