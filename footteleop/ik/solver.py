@@ -132,13 +132,30 @@ class RcmIK:
         T[5, 5] = wl
         self._T, self._wr, self._wl = T, wr, wl
         self._e = np.zeros(6)
-        # per-cycle buffers (the hot path allocates only its results): Hb = [J_w; z] (7, nq),
-        # so one product Hb Hb^T gives J_w J_w^T, J_w z and z^T z; P holds it; Js the scaled J
+        # Per-cycle buffers and views of them, made once (the hot path allocates only its
+        # results; on arrays this small a view or a NumPy call costs more than the arithmetic):
+        #   Hb = [J_w; z] (7, nq): one product P = Hb Hb^T gives J1 J1^T, J1 j2^T, j2 j2^T, J1 z
+        #        and j2 z; A = P[:5, :5] (+ mu2 on its diagonal), B = [e1, J1 j2^T, J1 z];
+        #   C (7, 3) = [[X0, -X1, -X2]; [0, 1, 0]; [0, 0, 1]]: Hb^T C = [dqt, jt, N1 z];
+        #   U = [q_hi; q_lo; q_home] - q = [ph; pl; q_home - q]; S = [hi; -lo] of the step box.
         nq = self.nq
         self._Hb = np.zeros((7, nq))
-        self._P = np.zeros((7, 7))
-        self._B = np.zeros((5, 3))
-        self._Js = np.zeros((6, nq))
+        self._HbT, self._Jw, self._z = self._Hb.T, self._Hb[:6], self._Hb[6]
+        P = self._P = np.zeros((7, 7))
+        B = self._B = np.zeros((5, 3))
+        C = self._C = np.zeros((7, 3))
+        C[5, 1] = C[6, 2] = 1.0
+        self._sgn3 = np.array([1.0, -1.0, -1.0])
+        self._views = (P[:5, :5], P.reshape(-1)[:40:8], B[:, 0], B[:, 1:], P[:5, 5:], P[5, :5],
+                       C[:5])
+        self._w3 = np.ones(3)              # dq = Hb^T C (1, cr - cp, 1)
+        self._Cq = np.stack([self.q_hi, self.q_lo, self.q_home])
+        U = self._U = np.zeros((3, nq))
+        self._ph, self._pl, self._home_dq = U[0], U[1], U[2]
+        self._U2, self._sgn2 = U[:2], np.array([[1.0], [-1.0]])
+        self._S = np.zeros((2, nq))
+        self._E = np.zeros((2, nq))
+        self._L3 = float(p["singular_length"]) ** 3
         self._c = tuple(self.trocar.tolist())
         if self.rcm_limits is not None:
             self._r_lo = tuple(self.rcm_limits[:, 0].tolist())
@@ -150,7 +167,7 @@ class RcmIK:
         self._neg_zone = -self._zone
         self._neg_v_step = -self.v_step
         L = p["singular_length"]
-        self._lscale = np.array([1.0, 1.0, 1.0, L, L, L])[:, None]
+        self._lscale = np.array([1.0, 1.0, 1.0, L, L, L])[:, None]   # for manip_home only
         self.manip_home = self._manipulability(self.q_home)
         self._m_slow, self._m_stop = p["manipulability_slow"], p["manipulability_stop"]
         self._s_min = p["min_scale"]
@@ -197,31 +214,32 @@ class RcmIK:
             Rt, tt = self._target_floats(target)
         return self._step(np.asarray(q, float), Rt, tt)
 
-    def _solve(self, Hb, e, mu2):
-        """The three shares (dqt, dqr, dqp) of the step for the columns in Hb = [J_w; z]
-        (7, k): level 1 (RCM + tip), level 2 (roll), level 3 (posture z); module docstring."""
+    def _solve(self, Hb, HbT, e, mu2):
+        """Levels 1-3 (module docstring) for the columns in Hb = [J_w; z] (7, k), HbT = Hb^T:
+        (Y, cr, cp) with Y = [dqt, jt, N1 z] (k, 3), so the shares are dqt = Y0 (RCM + tip),
+        dqr = cr jt (roll), dqp = Y2 - cp jt (posture)."""
+        A, d5, B0, B12, P5c, P5r, C5 = self._views
         P = self._P
-        np.dot(Hb, Hb.T, out=P)            # J1 J1^T, J1 j2^T, j2 j2^T, J1 z and j2 z in one product
-        A = P[:5, :5]
-        d = P.reshape(-1)[:40:8]           # the first five diagonal entries: A = J1 J1^T + mu2 I
-        d += mu2
-        B = self._B
-        B[:, 0] = e[:5]
-        B[:, 1:] = P[:5, 5:]               # J1 j2^T, J1 z
-        _, X, info = lapack.dposv(A, B)
+        np.dot(Hb, HbT, out=P)
+        d5 += mu2                          # A = J1 J1^T + mu2 I
+        B0[:] = e[:5]
+        B12[:] = P5c                       # J1 j2^T, J1 z
+        _, X, info = lapack.dposv(A, self._B)
         if info != 0:  # not positive definite in floating point (rank loss after clamping joints)
             A = A.copy()
             A.flat[::6] += 1e-9 * (1.0 + A.trace())
-            X = np.linalg.lstsq(A, B, rcond=None)[0]
-        J1, j2, z = Hb[:5], Hb[5], Hb[6]
-        JX = J1.T @ X
-        jt = j2 - JX[:, 1]                 # N1 j2^T
-        g0, _, g2 = (P[5, :5] @ X).tolist()  # j2 J1^T X
+            X = np.linalg.lstsq(A, self._B, rcond=None)[0]
+        np.multiply(X, self._sgn3, out=C5)
+        Y = HbT @ self._C                  # dqt = J1^T X0, jt = j2 - J1^T X1 (= N1 j2^T), N1 z
+        g0, _, g2 = (P5r @ X).tolist()     # j2 J1^T X
+        jt = Y[:, 1]
         den = float(jt @ jt) + mu2
-        dqr = jt * ((e[5] - g0) / den)     # j2 dqt = g0
-        dqp = z - JX[:, 2]                 # N1 z
-        dqp -= jt * ((P[5, 6] - g2) / den)
-        return JX[:, 0], dqr, dqp
+        return Y, (e[5] - g0) / den, (P[5, 6] - g2) / den     # j2 dqt = g0
+
+    def _shares(self, Y, cr, cp):
+        """(dqt, dqr, dqp) from ``_solve``'s output."""
+        jt = Y[:, 1]
+        return Y[:, 0].copy(), jt * cr, Y[:, 2] - jt * cp
 
     @staticmethod
     def _fit(base, add, vs) -> float:
@@ -265,13 +283,13 @@ class RcmIK:
         rcm_err = math.hypot(wx, wy)
         tip_err = math.sqrt(ep0 * ep0 + ep1 * ep1 + ep2 * ep2)
 
-        # singularity measure: the arm's own tip Jacobian, angular rows times a length
-        Js = np.multiply(J, self._lscale, out=self._Js)
-        c, info = lapack.dpotrf(Js @ Js.T)
-        # sqrt(det(Js Js^T)) relative to home; a failed factorisation means (numerically) singular
+        # singularity measure: the arm's own tip Jacobian with the angular rows times a length
+        # L, sqrt(det(Js Js^T)) = L^3 sqrt(det(J J^T)) (product of J J^T's Cholesky diagonal),
+        # relative to home; a failed factorisation means (numerically) singular
+        c, info = lapack.dpotrf(J @ J.T)
         if info == 0:
             c0, c1, c2, c3, c4, c5 = c.diagonal().tolist()
-            manip = c0 * c1 * c2 * c3 * c4 * c5 / self.manip_home
+            manip = c0 * c1 * c2 * c3 * c4 * c5 * self._L3 / self.manip_home
         else:
             manip = 0.0
         if manip >= self._m_slow:
@@ -284,33 +302,34 @@ class RcmIK:
         T, wr, Hb = self._T, self._wr, self._Hb
         T[0, 4], T[0, 5] = wr * wz, -wr * wy
         T[1, 3], T[1, 5] = -wr * wz, wr * wx
-        np.dot(T, J, out=Hb[:6])                            # J_w = T J
+        np.dot(T, J, out=self._Jw)                          # J_w = T J
         e = self._e
         k = scale * (min(1.0, self._tip_max / tip_err) if tip_err > 0.0 else 1.0)
         e[0], e[1], e[2], e[3], e[4] = wr * wx, wr * wy, ep0 * k, ep1 * k, ep2 * k
         e[5] = self._wl * scale * max(-self._roll_max, min(self._roll_max, eroll))
 
         # step box (position soft box and velocity), and the nullspace posture / limit push
-        pl = self.q_lo - q
-        ph = self.q_hi - q
-        vs = self.v_step
-        z = Hb[6]
-        np.subtract(self.q_home, q, out=z)
-        z *= self._kp
-        # builtin max/min of a list: a NumPy reduction on 7 numbers costs ~0.7 us each
-        if max(pl.tolist()) > self._neg_zone or min(ph.tolist()) < self._zone:
+        U, ph, pl = self._U, self._ph, self._pl
+        np.subtract(self._Cq, q, out=U)                     # ph, pl, q_home - q
+        z = np.multiply(self._home_dq, self._kp, out=self._z)
+        ph_l, pl_l, _ = U.tolist()          # builtin max/min: a NumPy reduction costs ~0.7 us
+        if max(pl_l) > self._neg_zone or min(ph_l) < self._zone:
             z += self._kl_z * (np.maximum(0.0, pl + self._zone) - np.maximum(0.0, self._zone - ph))
+        vs, S = self.v_step, self._S
+        np.multiply(self._U2, self._sgn2, out=S)
+        np.minimum(S, vs, out=S)                            # [hi; -lo] = [min(ph, vs); min(-pl, vs)]
 
-        dqt, dqr, dqp = self._solve(Hb, e, mu2)
-        dq = dqt + dqr
-        dq += dqp
-        # the step box of both limits (lo > 0 or hi < 0 only if q started outside the soft box)
-        hi = np.minimum(ph, vs)
-        lo = np.maximum(pl, self._neg_v_step)
-        # dq > hi anywhere <=> max(dq - hi) > 0 (exact in IEEE arithmetic)
-        limited = max((dq - hi).tolist()) > 0.0 or min((dq - lo).tolist()) < 0.0
+        Y, cr, cp = self._solve(Hb, self._HbT, e, mu2)
+        self._w3[1] = cr - cp
+        dq = Y @ self._w3                                   # dqt + dqr + dqp
+        # dq > hi or dq < lo anywhere <=> max([dq - hi; lo - dq]) > 0 (exact in IEEE arithmetic)
+        E = np.multiply(dq, self._sgn2, out=self._E)
+        E -= S
+        e_hi, e_lo = E.tolist()
+        limited = max(e_hi) > 0.0 or max(e_lo) > 0.0
         if limited:
-            dq = self._limit(Hb, e, mu2, dqt, dqr, dqp, pl, ph, vs)
+            hi, lo = S[0].copy(), -S[1]
+            dq = self._limit(Hb, e, mu2, *self._shares(Y, cr, cp), pl, ph, vs)
             # 3. guarantee: clip to the box (a no-op unless q started outside the soft box)
             np.maximum(hi, -vs, out=hi)
             np.minimum(np.maximum(dq, np.minimum(lo, hi), out=dq), hi, out=dq)
@@ -346,7 +365,8 @@ class RcmIK:
             free = ~fixed
             if not free.any():
                 return held.copy()
-            a, b, c = self._solve(Hb[:, free], e - Jw[:, fixed] @ held[fixed], mu2)
+            Hf = Hb[:, free]
+            a, b, c = self._shares(*self._solve(Hf, Hf.T, e - Jw[:, fixed] @ held[fixed], mu2))
             dqt, dqr, dqp = held.copy(), np.zeros(self.nq), np.zeros(self.nq)
             dqt[free], dqr[free], dqp[free] = a, b, c
             dq = self._combine(dqt, dqr, dqp, vs)
