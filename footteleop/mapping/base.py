@@ -131,8 +131,19 @@ class Mapping:
         return apply_scale(self.raw(forces, home), self.hi, self.lo)
 
     def step(self, force) -> np.ndarray:
-        """One sample (8,) -> (4,), identical to ``transform`` (against the current home)."""
-        return self.transform(np.asarray(force, float)[None, :])[0]
+        """One sample (8,) -> (4,), identical to ``transform`` (against the current home).
+
+        The piecewise scale is applied on Python floats: on 4 numbers that is cheaper than
+        ``np.where`` and two divisions (this runs once per sample in the 1 kHz loop)."""
+        self._check()
+        r = self._raw_one(np.asarray(force, float).reshape(8))
+        return np.array([x / h if x >= 0.0 else x / lo
+                         for x, h, lo in zip(r.tolist(), self.hi.tolist(), self.lo.tolist())])
+
+    def _raw_one(self, f: np.ndarray) -> np.ndarray:
+        """Raw outputs (4,) of one sample (8,) against the fitted home; subclasses may override
+        with a cheaper single-row form of ``_raw``."""
+        return self._raw(f[None, :], self.home)[0]
 
     def set_home(self, home) -> None:
         self.home = np.asarray(home, float).reshape(8)

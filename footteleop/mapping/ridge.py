@@ -106,6 +106,9 @@ class RidgeMapping(Mapping):
     def _raw(self, F, home):
         return ((F - home) / self.sigma) @ self.W.T
 
+    def _raw_one(self, f):
+        return ((f - self.home) / self.sigma) @ self.W.T
+
     def _params(self) -> dict:
         return {"W": self.W.tolist(), "sigma": self.sigma.tolist(), "lambda": self.lam,
                 "targets": self.variant}

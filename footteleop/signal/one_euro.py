@@ -89,6 +89,7 @@ class OneEuro:
         self._dxh = np.zeros(c)
         self._tmp = np.zeros(c)
         self._a = np.zeros(c)
+        self._d = np.zeros(c)
 
     @property
     def cutoff(self) -> np.ndarray | None:
@@ -104,9 +105,9 @@ class OneEuro:
             self._dxh[:] = 0.0
             self._started = True
             return
-        tmp, a = self._tmp, self._a
-        np.subtract(x, self._xh, out=tmp)
-        tmp *= self.fs  # dx
+        tmp, a, d = self._tmp, self._a, self._d
+        np.subtract(x, self._xh, out=d)  # x - xh, used twice
+        np.multiply(d, self.fs, out=tmp)  # dx
         tmp -= self._dxh
         tmp *= self._a_d
         self._dxh += tmp  # dxh
@@ -117,9 +118,8 @@ class OneEuro:
         a *= 2.0 * math.pi
         np.add(a, self.fs, out=tmp)
         a /= tmp
-        np.subtract(x, self._xh, out=tmp)
-        tmp *= a
-        self._xh += tmp
+        d *= a
+        self._xh += d
 
     def step(self, sample, out: np.ndarray | None = None) -> np.ndarray:
         """Filter one sample (c,) -> (c,)."""
