@@ -46,10 +46,14 @@ class SampleGuard:
                 return "shape"
         if f.shape != (self.channels,) or f.dtype.kind not in "fiu":
             return "shape"
-        lo = f.min()
-        hi = f.max()
-        if not (math.isfinite(lo) and math.isfinite(hi)):   # min/max propagate NaN
+        # builtin min/max on a list (NumPy reductions on 8 numbers cost ~0.7 us each); they do
+        # not propagate NaN, so finiteness is tested first: the sum is finite unless an entry
+        # is NaN/inf (or, for huge finite values, it overflows: then test one by one)
+        x = f.tolist()
+        if not math.isfinite(sum(x)) and not all(map(math.isfinite, x)):
             return "nan"
+        lo = min(x)
+        hi = max(x)
         if lo < self.force_min or hi > self.force_max:
             return "range"
         if not (math.isfinite(t) and t > self._t_last):

@@ -134,8 +134,8 @@ class Pipeline:
                                self.trajectory.position, self.trajectory.velocity,
                                self.command.out.isometric, self.command.out.rate_mode)
         self.out.faults = self.guard.faults
-        self._tmp = np.zeros(n, dtype=bool)
-        self._tmp4 = np.zeros(4, dtype=bool)
+        self._qbox = np.stack([self.q_min, self.q_max])
+        self._qbox_d = np.zeros((2, n))
         self.reset_stats()
 
     # ---------------------------------------------------------------- construction helpers
@@ -195,18 +195,16 @@ class Pipeline:
                 co = cmd.step(t, fault=True)
         p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
         res = self.ik.step(p)
-        # limit bookkeeping (counts of cycles with any violation)
-        q, tmp = self.ik.q, self._tmp
-        np.less(q, self.q_min, out=tmp)
-        jl = tmp.any()
-        np.greater(q, self.q_max, out=tmp)
-        jl = jl or tmp.any()
-        np.abs(self.ik.dq, out=self._dqa)
-        np.greater(self._dqa, self.qd_step, out=tmp)
-        vl = tmp.any()
-        if jl:
+        # limit bookkeeping (counts of cycles with any violation), checked independently of
+        # the IK: q < q_min <=> q_min - q > 0 etc. (exact), reduced with builtin max/min
+        # (NumPy reductions on 7 numbers cost ~0.7 us each)
+        lim = np.subtract(self._qbox, self.ik.q, out=self._qbox_d)     # [q_min - q; q_max - q]
+        below, above = lim.tolist()
+        if max(below) > 0.0 or min(above) < 0.0:
             self.joint_limit_violations += 1
-        if vl:
+        dqa = np.abs(self.ik.dq, out=self._dqa)
+        dqa -= self.qd_step
+        if max(dqa.tolist()) > 0.0:
             self.velocity_limit_violations += 1
         with self._lock:
             out.t = t

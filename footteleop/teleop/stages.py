@@ -13,6 +13,8 @@ arrives; per-cycle stages (command, trajectory, IK) run every control cycle.
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from ..errors import ConfigError
@@ -101,22 +103,23 @@ class ModesStage:
         self._stop = float(cfg.theta_stop)
         self._tol_m = cfg.bottom_tolerance * min(cfg.levers)
         self._scratch = ModesScratch()
-        self._cmp = np.zeros(6, dtype=bool)
+        self._bottom_l = self._bottom.tolist()
         self.isometric = np.zeros(4, dtype=bool)
         self.excess = np.zeros(4)
 
     def step(self, forces):
         f = forces
         iso, ex = self.isometric, self.excess
-        np.greater_equal(f[:6], self._bottom, out=self._cmp)
-        if self._cmp.any():
+        fl = f.tolist() if isinstance(f, np.ndarray) else [float(v) for v in f]
+        # any f_i >= bottom_i (i = 1..6) <=> max(f_i - bottom_i) >= 0 (exact); on floats
+        if max(map(operator.sub, fl[:6], self._bottom_l)) >= 0.0:
             ms = self.device.modes(f, out=self._scratch)
             iso[:] = ms.isometric
             ex[:] = ms.excess
             return iso, ex
         iso[:3] = False
         ex[:3] = 0.0
-        f7, f8 = float(f[6]), float(f[7])
+        f7, f8 = fl[6], fl[7]
         M = f7 * self._levers[0] - f8 * self._levers[1]
         lim = (self._kp[0] if M > 0 else self._kp[1]) * self._stop
         aM = abs(M)
