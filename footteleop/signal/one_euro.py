@@ -85,50 +85,43 @@ class OneEuro:
 
     def _alloc(self, c: int) -> None:
         self._c = c
-        self._xh = np.zeros(c)
-        self._dxh = np.zeros(c)
-        self._tmp = np.zeros(c)
-        self._a = np.zeros(c)
-        self._d = np.zeros(c)
+        # state as lists of Python floats: on c = 8 channels the per-channel float loop is
+        # ~2x cheaper than 13 NumPy calls on (8,) arrays, and the same IEEE operations
+        self._xh = [0.0] * c
+        self._dxh = [0.0] * c
 
     @property
     def cutoff(self) -> np.ndarray | None:
         """Current per-channel cut-off (Hz), None before the first sample."""
         if not self._started:
             return None
-        return self.min_cutoff + self.beta * np.abs(self._dxh)
+        return self.min_cutoff + self.beta * np.abs(np.array(self._dxh))
 
-    def _core(self, x: np.ndarray) -> None:
-        # all in the preallocated buffers: no allocation at 1 kHz
+    def _core(self, x: list) -> None:
+        """One sample (list of c floats) into the state, per channel (module docstring)."""
         if not self._started:
-            self._xh[:] = x
-            self._dxh[:] = 0.0
+            self._xh = list(x)
+            self._dxh = [0.0] * len(x)
             self._started = True
             return
-        tmp, a, d = self._tmp, self._a, self._d
-        np.subtract(x, self._xh, out=d)  # x - xh, used twice
-        np.multiply(d, self.fs, out=tmp)  # dx
-        tmp -= self._dxh
-        tmp *= self._a_d
-        self._dxh += tmp  # dxh
-        np.abs(self._dxh, out=a)
-        a *= self.beta
-        a += self.min_cutoff  # fc
-        # alpha = 1 / (1 + fs / (2 pi fc))  ->  a = 2 pi fc / (2 pi fc + fs)
-        a *= 2.0 * math.pi
-        np.add(a, self.fs, out=tmp)
-        a /= tmp
-        d *= a
-        self._xh += d
+        fs, a_d, beta, mc, two_pi = self.fs, self._a_d, self.beta, self.min_cutoff, 2.0 * math.pi
+        xh, dxh = [], []
+        for xi, h, dh in zip(x, self._xh, self._dxh):
+            d = xi - h
+            dh += (d * fs - dh) * a_d                 # dxh, from dx = (x - xh) fs
+            a = (abs(dh) * beta + mc) * two_pi         # 2 pi fc
+            xh.append(h + d * (a / (a + fs)))          # alpha = 2 pi fc / (2 pi fc + fs)
+            dxh.append(dh)
+        self._xh, self._dxh = xh, dxh
 
     def step(self, sample, out: np.ndarray | None = None) -> np.ndarray:
         """Filter one sample (c,) -> (c,)."""
         x = as_sample(sample, self._c, "OneEuro.step")
         if self._c is None:
             self._alloc(x.shape[0])
-        self._core(x)
+        self._core(x.tolist())
         if out is None:
-            return self._xh.copy()
+            return np.array(self._xh)
         out[:] = self._xh
         return out
 
@@ -138,7 +131,7 @@ class OneEuro:
         if self._c is None:
             self._alloc(X.shape[1])
         Y = np.empty_like(X)
-        for k in range(X.shape[0]):
-            self._core(X[k])
+        for k, x in enumerate(X.tolist()):
+            self._core(x)
             Y[k] = self._xh
         return Y
