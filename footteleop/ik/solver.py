@@ -131,13 +131,12 @@ class RcmIK:
         T[2, 0] = T[3, 1] = T[4, 2] = 1.0
         T[5, 5] = wl
         self._T, self._wr, self._wl = T, wr, wl
-        self._e = np.zeros(6)
         # Per-cycle buffers and views of them, made once (the hot path allocates only its
         # results; on arrays this small a view or a NumPy call costs more than the arithmetic):
         #   Hb = [J_w; z] (7, nq): one product P = Hb Hb^T gives J1 J1^T, J1 j2^T, j2 j2^T, J1 z
         #        and j2 z; A = P[:5, :5] (+ mu2 on its diagonal), B = [e1, J1 j2^T, J1 z];
         #   C (7, 3) = [[X0, -X1, -X2]; [0, 1, 0]; [0, 0, 1]]: Hb^T C = [dqt, jt, N1 z];
-        #   U = [q_hi; q_lo; q_home] - q = [ph; pl; q_home - q]; S = [hi; -lo] of the step box.
+        #   U = [q_hi; q_lo; q_home] - q = [ph; pl; q_home - q].
         nq = self.nq
         self._Hb = np.zeros((7, nq))
         self._HbT, self._Jw, self._z = self._Hb.T, self._Hb[:6], self._Hb[6]
@@ -152,9 +151,7 @@ class RcmIK:
         self._Cq = np.stack([self.q_hi, self.q_lo, self.q_home])
         U = self._U = np.zeros((3, nq))
         self._ph, self._pl, self._home_dq = U[0], U[1], U[2]
-        self._U2, self._sgn2 = U[:2], np.array([[1.0], [-1.0]])
-        self._S = np.zeros((2, nq))
-        self._E = np.zeros((2, nq))
+        self._vs_l = self.v_step.tolist()
         self._L3 = float(p["singular_length"]) ** 3
         self._c = tuple(self.trocar.tolist())
         if self.rcm_limits is not None:
@@ -191,13 +188,14 @@ class RcmIK:
         pan, tilt, ins, roll = r.tolist() if isinstance(r, np.ndarray) else (float(v) for v in r)
         if self.rcm_limits is not None:
             lo, hi = self._r_lo, self._r_hi
-            pan = min(max(pan, lo[0]), hi[0])
-            tilt = min(max(tilt, lo[1]), hi[1])
-            ins = min(max(ins, lo[2]), hi[2])
-            roll = min(max(roll, lo[3]), hi[3])
+            # min(max(x, lo), hi) as conditionals (builtin min/max calls cost ~0.1 us each)
+            pan = lo[0] if pan < lo[0] else hi[0] if pan > hi[0] else pan
+            tilt = lo[1] if tilt < lo[1] else hi[1] if tilt > hi[1] else tilt
+            ins = lo[2] if ins < lo[2] else hi[2] if ins > hi[2] else ins
+            roll = lo[3] if roll < lo[3] else hi[3] if roll > hi[3] else roll
         # physical bound, always: the shaft must stay in the trocar (at zero insertion the RCM
         # and tip rows coincide and the task is singular; beyond it the RCM is off the shaft)
-        ins = min(max(ins, self._ins_lo), self._ins_hi)
+        ins = self._ins_lo if ins < self._ins_lo else self._ins_hi if ins > self._ins_hi else ins
         return self.rcm.pose_floats(pan, tilt, ins, roll)
 
     def home_rcm(self) -> np.ndarray:
@@ -214,15 +212,15 @@ class RcmIK:
             Rt, tt = self._target_floats(target)
         return self._step(np.asarray(q, float), Rt, tt)
 
-    def _solve(self, Hb, HbT, e, mu2):
-        """Levels 1-3 (module docstring) for the columns in Hb = [J_w; z] (7, k), HbT = Hb^T:
+    def _solve(self, Hb, HbT, e5, mu2):
+        """Levels 1-3 (module docstring) for the columns in Hb = [J_w; z] (7, k), HbT = Hb^T,
+        with the level-1 error e1 already in ``B[:, 0]`` and the roll error ``e5``:
         (Y, cr, cp) with Y = [dqt, jt, N1 z] (k, 3), so the shares are dqt = Y0 (RCM + tip),
         dqr = cr jt (roll), dqp = Y2 - cp jt (posture)."""
         A, d5, B0, B12, P5c, P5r, C5 = self._views
         P = self._P
         np.dot(Hb, HbT, out=P)
         d5 += mu2                          # A = J1 J1^T + mu2 I
-        B0[:] = e[:5]
         B12[:] = P5c                       # J1 j2^T, J1 z
         _, X, info = lapack.dposv(A, self._B)
         if info != 0:  # not positive definite in floating point (rank loss after clamping joints)
@@ -234,7 +232,7 @@ class RcmIK:
         g0, _, g2 = (P5r @ X).tolist()     # j2 J1^T X
         jt = Y[:, 1]
         den = float(jt @ jt) + mu2
-        return Y, (e[5] - g0) / den, (P[5, 6] - g2) / den     # j2 dqt = g0
+        return Y, (e5 - g0) / den, (P[5, 6] - g2) / den       # j2 dqt = g0
 
     def _shares(self, Y, cr, cp):
         """(dqt, dqr, dqp) from ``_solve``'s output."""
@@ -303,32 +301,35 @@ class RcmIK:
         T[0, 4], T[0, 5] = wr * wz, -wr * wy
         T[1, 3], T[1, 5] = -wr * wz, wr * wx
         np.dot(T, J, out=self._Jw)                          # J_w = T J
-        e = self._e
+        # the task error e = [e1 (5); e5], e1 written straight into the solve's right-hand side
+        B0 = self._views[2]
         k = scale * (min(1.0, self._tip_max / tip_err) if tip_err > 0.0 else 1.0)
-        e[0], e[1], e[2], e[3], e[4] = wr * wx, wr * wy, ep0 * k, ep1 * k, ep2 * k
-        e[5] = self._wl * scale * max(-self._roll_max, min(self._roll_max, eroll))
+        B0[0], B0[1], B0[2], B0[3], B0[4] = wr * wx, wr * wy, ep0 * k, ep1 * k, ep2 * k
+        rm = self._roll_max
+        e5 = self._wl * scale * (rm if eroll > rm else -rm if eroll < -rm else eroll)
 
-        # step box (position soft box and velocity), and the nullspace posture / limit push
+        # position soft box and the nullspace posture / limit push
         U, ph, pl = self._U, self._ph, self._pl
         np.subtract(self._Cq, q, out=U)                     # ph, pl, q_home - q
         z = np.multiply(self._home_dq, self._kp, out=self._z)
         ph_l, pl_l, _ = U.tolist()          # builtin max/min: a NumPy reduction costs ~0.7 us
         if max(pl_l) > self._neg_zone or min(ph_l) < self._zone:
             z += self._kl_z * (np.maximum(0.0, pl + self._zone) - np.maximum(0.0, self._zone - ph))
-        vs, S = self.v_step, self._S
-        np.multiply(self._U2, self._sgn2, out=S)
-        np.minimum(S, vs, out=S)                            # [hi; -lo] = [min(ph, vs); min(-pl, vs)]
 
-        Y, cr, cp = self._solve(Hb, self._HbT, e, mu2)
+        Y, cr, cp = self._solve(Hb, self._HbT, e5, mu2)
         self._w3[1] = cr - cp
         dq = Y @ self._w3                                   # dqt + dqr + dqp
-        # dq > hi or dq < lo anywhere <=> max([dq - hi; lo - dq]) > 0 (exact in IEEE arithmetic)
-        E = np.multiply(dq, self._sgn2, out=self._E)
-        E -= S
-        e_hi, e_lo = E.tolist()
-        limited = max(e_hi) > 0.0 or max(e_lo) > 0.0
+        # the step box of both limits: dq > min(ph, vs) or dq < max(pl, -vs) for any joint;
+        # a loop over 7 floats is cheaper than the NumPy comparisons and reductions
+        limited = False
+        for d_, h_, l_, v_ in zip(dq.tolist(), ph_l, pl_l, self._vs_l):
+            if d_ > h_ or d_ < l_ or d_ > v_ or d_ < -v_:
+                limited = True
+                break
         if limited:
-            hi, lo = S[0].copy(), -S[1]
+            vs = self.v_step
+            hi, lo = np.minimum(ph, vs), np.maximum(pl, -vs)   # (lo > 0, hi < 0 only if q
+            e = np.array(B0.tolist() + [e5])                    # started outside the soft box)
             dq = self._limit(Hb, e, mu2, *self._shares(Y, cr, cp), pl, ph, vs)
             # 3. guarantee: clip to the box (a no-op unless q started outside the soft box)
             np.maximum(hi, -vs, out=hi)
@@ -366,7 +367,9 @@ class RcmIK:
             if not free.any():
                 return held.copy()
             Hf = Hb[:, free]
-            a, b, c = self._shares(*self._solve(Hf, Hf.T, e - Jw[:, fixed] @ held[fixed], mu2))
+            ef = e - Jw[:, fixed] @ held[fixed]
+            self._views[2][:] = ef[:5]
+            a, b, c = self._shares(*self._solve(Hf, Hf.T, float(ef[5]), mu2))
             dqt, dqr, dqp = held.copy(), np.zeros(self.nq), np.zeros(self.nq)
             dqt[free], dqr[free], dqp[free] = a, b, c
             dq = self._combine(dqt, dqr, dqp, vs)
