@@ -13,6 +13,9 @@ the filtered ones: the filter's lag would delay the release.
 
 from __future__ import annotations
 
+import math
+import operator
+
 import numpy as np
 
 
@@ -28,7 +31,7 @@ class Deadman:
         self.tolerance = float(tolerance)
         self.release = float(release)
         self.hold = float(hold)
-        self._d = np.zeros_like(self.home)
+        self._home_l = self.home.tolist()
         self.reset()
 
     def reset(self) -> None:
@@ -37,10 +40,11 @@ class Deadman:
         self._quiet_since: float | None = None
 
     def step(self, forces, t: float) -> bool:
-        d = self._d
-        np.subtract(forces, self.home, out=d)
-        np.abs(d, out=d)
-        dev = max(d.tolist())          # builtin max: a NumPy reduction on 8 numbers costs more
+        # max |f_i - f0_i| on floats (8 numbers: cheaper than NumPy calls and a reduction);
+        # builtin max skips a NaN that is not first, so a non-finite sum gives NaN as np.max
+        f = forces.tolist() if isinstance(forces, np.ndarray) else [float(v) for v in forces]
+        d = list(map(abs, map(operator.sub, f, self._home_l)))
+        dev = max(d) if math.isfinite(sum(d)) else math.nan
         if dev > self.release:
             self.foot_on = True
             self._quiet_since = None

@@ -30,6 +30,8 @@ limit responds at once. The position part is saturated by the final clip only (s
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -118,21 +120,25 @@ class HybridLaw:
                 self._consts, u, self.u0.tolist(), self.r0.tolist(), self.rho.tolist()):
             raw = (uj - u0) * sg + r0 + rho          # r_raw before this step's integration
             w = excess[src] * sk                     # rate part: clip(s k e, +-w_max) * ramp
-            w = wm if w > wm else w
-            w = -wm if w < -wm else w
-            if ramp < 1.0:
-                w *= ramp if ramp > 0.0 else 0.0
-            a = (hi - raw) * ib                      # brake zone: largest outward (+) rate
-            a = 1.0 if a > 1.0 else a
-            a = (0.0 if a < 0.0 else a) * wm
-            b = (raw - lo) * ib                      # largest outward (-) rate, magnitude
-            b = 1.0 if b > 1.0 else b
-            b = -((0.0 if b < 0.0 else b) * wm)
-            w = w if w <= a else a
-            w = w if w >= b else b
-            a = w * dt                               # integrate and saturate
-            rho += a
-            raw += a
+            # w = 0 (elastic mode, the common case) stays 0 through the brake zone (0 <= a,
+            # b <= 0) and integrates nothing: skip it (with finite 1/brake; a brake of 0 gives
+            # inf and the full path keeps NumPy's NaN at raw = hi exactly)
+            if w != 0.0 or ib == math.inf:
+                w = wm if w > wm else w
+                w = -wm if w < -wm else w
+                if ramp < 1.0:
+                    w *= ramp if ramp > 0.0 else 0.0
+                a = (hi - raw) * ib                  # brake zone: largest outward (+) rate
+                a = 1.0 if a > 1.0 else a
+                a = (0.0 if a < 0.0 else a) * wm
+                b = (raw - lo) * ib                  # largest outward (-) rate, magnitude
+                b = 1.0 if b > 1.0 else b
+                b = -((0.0 if b < 0.0 else b) * wm)
+                w = w if w <= a else a
+                w = w if w >= b else b
+                a = w * dt                           # integrate and saturate
+                rho += a
+                raw += a
             r = hi if raw > hi else raw
             r = lo if r < lo else r
             if r != raw:                             # held on a limit by the clip: no rate velocity

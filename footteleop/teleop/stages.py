@@ -147,17 +147,19 @@ class TrajectoryStage:
         self.smoother = smoother
         self.velocity_interface = bool(velocity_interface)
         self._vm = np.zeros(4, dtype=bool)
+        self._all_position = [False] * 4
         self.position = np.zeros(4)
         self.velocity = np.zeros(4)
         self.acceleration = np.zeros(4)
 
     def step(self, target, target_velocity, rate_mode):
+        vm = self._all_position        # position interface for every DOF
         if self.velocity_interface:
             self._vm[:] = rate_mode
+            vm = self._vm.tolist()
         # lists in and out: Ruckig's Python API takes and returns lists (no array round trip)
         p, v, a = self.smoother.step_lists(np.asarray(target, float).tolist(),
-                                           np.asarray(target_velocity, float).tolist(),
-                                           self._vm.tolist())
+                                           np.asarray(target_velocity, float).tolist(), vm)
         self.position[:] = p
         self.velocity[:] = v
         self.acceleration[:] = a
