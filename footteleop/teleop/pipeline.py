@@ -134,8 +134,7 @@ class Pipeline:
                                self.trajectory.position, self.trajectory.velocity,
                                self.command.out.isometric, self.command.out.rate_mode)
         self.out.faults = self.guard.faults
-        self._qbox = np.stack([self.q_min, self.q_max])
-        self._qbox_d = np.zeros((2, n))
+        self._limits_l = (self.q_min.tolist(), self.q_max.tolist(), self.qd_step.tolist())
         self.reset_stats()
 
     # ---------------------------------------------------------------- construction helpers
@@ -196,15 +195,16 @@ class Pipeline:
         p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
         res = self.ik.step(p)
         # limit bookkeeping (counts of cycles with any violation), checked independently of
-        # the IK: q < q_min <=> q_min - q > 0 etc. (exact), reduced with builtin max/min
-        # (NumPy reductions on 7 numbers cost ~0.7 us each)
-        lim = np.subtract(self._qbox, self.ik.q, out=self._qbox_d)     # [q_min - q; q_max - q]
-        below, above = lim.tolist()
-        if max(below) > 0.0 or min(above) < 0.0:
+        # the IK; a loop over 7 floats costs less than NumPy comparisons and reductions
+        jl = vl = False
+        for x, d, lo, hi, vs in zip(self.ik.q.tolist(), self.ik.dq.tolist(), *self._limits_l):
+            if x < lo or x > hi:
+                jl = True
+            if d > vs or d < -vs:                       # |dq| > v_max dt
+                vl = True
+        if jl:
             self.joint_limit_violations += 1
-        dqa = np.abs(self.ik.dq, out=self._dqa)
-        dqa -= self.qd_step
-        if max(dqa.tolist()) > 0.0:
+        if vl:
             self.velocity_limit_violations += 1
         with self._lock:
             out.t = t
@@ -251,7 +251,6 @@ class Pipeline:
         self._rcm = np.zeros(TIMING_RING)
         self._tip = np.zeros(TIMING_RING)
         self._cycle = np.zeros(TIMING_RING)
-        self._dqa = np.zeros(len(self.arm.q_home))
 
     def report(self) -> dict:
         """Summary of the cycles so far (the last TIMING_RING for the distributions)."""
