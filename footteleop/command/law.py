@@ -102,6 +102,27 @@ class HybridLaw:
         self.w[:] = 0.0
         return self.r, self.w
 
+    def back_calculate(self, u, lo, hi) -> bool:
+        """Anti-windup from the arm (back-calculation, docs/teleop.md "What the arm cannot follow").
+
+        Where the last command r_j lies outside [lo_j, hi_j] (the arm's achieved coordinates
+        plus a margin, footteleop.teleop.windup), shift rho_j so that r_raw_j = r0_j + s_j g_j
+        (u_j - u0_j) + rho_j lands on the violated bound, and r_j with it (still clipped to the
+        limits). The reference then stays with the arm instead of integrating away, and
+        reversing the foot moves it back at once. ``u`` (4,) is the foot command of the last
+        step. Returns True when any coordinate moved."""
+        moved = False
+        for j in range(len(self.r)):
+            r = float(self.r[j])
+            b = hi[j] if r > hi[j] else lo[j] if r < lo[j] else None
+            if b is None:
+                continue
+            raw = (float(u[j]) - self.u0[j]) * self.sg[j] + self.r0[j] + self.rho[j]
+            self.rho[j] += b - raw
+            self.r[j] = min(max(b, self.lo[j]), self.hi[j])
+            moved = True
+        return moved
+
     def step(self, u, excess, t: float, dt: float):
         u = u.tolist() if isinstance(u, np.ndarray) else [float(v) for v in u]
         e = excess.tolist() if isinstance(excess, np.ndarray) else [float(v) for v in excess]

@@ -27,6 +27,7 @@ from ..config import load_toml
 from ..errors import ConfigError, FootTeleopError
 from ..paths import robot_file
 from .stages import IKStage, MappingStage, ModesStage, SignalStage, TrajectoryStage
+from .windup import BackCalculation
 
 #: Cycle-time ring for report() in the live loop (the last this-many cycles).
 TIMING_RING = 1 << 16
@@ -124,6 +125,8 @@ class Pipeline:
             smoother = Smoother(4, self.dt, self.v_max, self.a_max,
                                 np.asarray(tr["j_max"], float), position=self.r_home)
         self.trajectory = TrajectoryStage(smoother, self.pconfig.velocity_interface)
+        # the reference never leads the arm by more than a margin (teleop/windup.py)
+        self.windup = BackCalculation.from_config(self.ik.ik, self.command.law, smoother, config)
         self.q_min, self.q_max = self.arm.q_min, self.arm.q_max
         self.qd_step = self.arm.v_max * self.dt                 # rad per cycle at v_max
         self._lock = threading.Lock()
@@ -194,6 +197,7 @@ class Pipeline:
                 co = cmd.step(t, fault=True)
         p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
         res = self.ik.step(p)
+        self.windup.step(res, self.ik.q, co.u)
         # limit bookkeeping (counts of cycles with any violation), checked independently of
         # the IK; a loop over 7 floats costs less than NumPy comparisons and reductions
         jl = vl = False

@@ -1,0 +1,99 @@
+"""Tip tracking where the arm cannot follow: back-calculation anti-windup (teleop/windup.py).
+
+The replay is subject01's diagonal block from its start to t = 305 s (synthetic cohort, ~60 s
+of 1 kHz cycles): at 298 s and 301 s the command drives to pan -27..-55 deg, tilt +22 deg,
+roll -100 deg, where joints 5 and 6 sit at their limits (docs/teleop.md). Without the
+back-calculation the reference ran ahead of the arm (tip error 35.6 mm); with it the tip error
+stays below 1 mm.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from footteleop.command.law import HybridLaw
+from footteleop.recording import read_recording
+from footteleop.teleop import Pipeline
+
+WINDOW_END_S = 305.0
+
+
+@pytest.fixture(scope="module")
+def episode():
+    rec = read_recording("subject01.csv")
+    p = Pipeline.from_recording(rec)
+    start = rec.t[rec.block == "diagonal"][0]
+    return rec, p.mapping.model, rec.subset((rec.t >= start) & (rec.t <= WINDOW_END_S))
+
+
+def _replay(episode, enabled):
+    rec, model, sub = episode
+    p = Pipeline.from_recording(rec, subject_model=model)
+    p.windup.enabled = enabled
+    return p, p.run(sub)
+
+
+def test_worst_episode_tip_error_below_1mm(episode):
+    p, res = _replay(episode, True)
+    drv = res.reason == ""
+    assert drv.mean() > 0.5            # deadman holds between trials
+    assert res.tip_error[drv].max() < 1e-3
+    assert res.rcm_error.max() < 0.5e-3
+    assert res.report["joint_limit_violations"] == 0
+    assert res.report["velocity_limit_violations"] == 0
+    assert p.windup.clamps > 0          # the episode is one: the back-calculation acted
+
+
+def test_without_backcalculation_the_reference_runs_away(episode):
+    """The window is a real episode: the same replay without the feedback loses the tip."""
+    _, res = _replay(episode, False)
+    assert res.tip_error.max() > 10e-3
+
+
+def _law():
+    return HybridLaw(source=[0, 1, 2, 3], sign=[1] * 4, gain=[0.3] * 4, rate_gain=[0.1] * 4,
+                     rate_max=[0.5] * 4, lo=[-1.0] * 4, hi=[1.0] * 4, engage_ramp=0.0,
+                     limit_brake=0.1)
+
+
+def test_back_calculate_stops_winding_and_reverses_at_once():
+    law, dt = _law(), 1e-3
+    u = np.array([0.5, 0.0, 0.0, 0.0])
+    law.latch(np.zeros(4), 0.0)
+    push = np.array([10.0, 0.0, 0.0, 0.0])       # rate part at its clamp: +0.5 per s
+    t = 0.0
+    for _ in range(200):                         # the arm stuck at 0.2 on coordinate 0
+        t += dt
+        law.step(u, push, t, dt)
+        law.back_calculate(u, [-1.0, -1, -1, -1], [0.2, 1, 1, 1])
+        assert law.r[0] <= 0.2 + 1e-12
+    assert law.r[0] == pytest.approx(0.2)
+    r_stuck = law.r[0]
+    # the foot reverses a little: the command leaves the bound on the very next cycle
+    law.step(u - np.array([0.01, 0, 0, 0]), np.zeros(4), t + dt, dt)
+    assert law.r[0] == pytest.approx(r_stuck - 0.003)
+
+
+def test_back_calculate_inside_band_changes_nothing():
+    law = _law()
+    law.latch(np.zeros(4), 0.0)
+    r, _ = law.step(np.array([0.2, -0.1, 0.0, 0.3]), np.zeros(4), 1e-3, 1e-3)
+    before = (law.r.copy(), law.rho.copy())
+    assert not law.back_calculate(np.array([0.2, -0.1, 0.0, 0.3]), law.r - 0.01, law.r + 0.01)
+    assert np.array_equal(law.r, before[0]) and np.array_equal(law.rho, before[1])
+
+
+def test_band_margins_move_the_tip_by_the_tip_margin(episode):
+    rec, model, _ = episode
+    p = Pipeline.from_recording(rec, subject_model=model)
+    w = p.windup
+    r_a = np.array([0.3, 0.2, 0.12, 1.0])
+    lo, hi = w.band(r_a)
+    ik = p.ik.ik
+    tip = lambda r: ik.target(r)[1]                                   # noqa: E731
+    for j in range(3):                                                # pan, tilt, insertion
+        d = np.zeros(4)
+        d[j] = hi[j] - r_a[j]
+        assert np.linalg.norm(tip(r_a + d) - tip(r_a)) <= w.tip_margin * (1 + 1e-6)
+    assert hi[3] - r_a[3] == pytest.approx(math.radians(10.0))
