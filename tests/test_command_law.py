@@ -166,3 +166,26 @@ def test_deadband_from_zero_band_and_errors():
         Deadband([0, 1, 2, 3], [[-0.3, 1.0]] * 4)
     with pytest.raises(ConfigError):
         Deadband.from_config(CFG.axes, np.zeros((3, 2)))
+
+
+def test_no_brake_zone_is_a_hard_stop_without_nan():
+    """limit_brake = 0: pushing outward at a limit holds the reference on it; pushing inward
+    backs out. (With the reference exactly on the limit, 0 * inf = NaN used to fall through the
+    comparisons and drive the reference inward at full rate while the foot pushed outward.)"""
+    a = CFG.arrays()
+    hl = HybridLaw(a["source"], a["sign"], a["gain"], a["rate_gain"], a["rate_max"], a["lo"],
+                   a["hi"], engage_ramp=0.0, limit_brake=0.0, r_init=[0.0, 0.0, 0.08, 0.0])
+    hl.r[:] = a["hi"]
+    hl.latch(np.zeros(4), 0.0)  # reference exactly on the upper limit
+    u = np.zeros(4)
+    out = np.zeros(4)
+    for j, src in enumerate(np.asarray(a["source"], int)):
+        out[src] = np.sign(hl.sk[j])  # excess that drives coordinate j toward its upper limit
+    for k in range(50):  # push outward, then back inward
+        ex = out * (5.0 if k < 25 else -5.0)
+        r, w = hl.step(u, ex, k * DT, DT)
+        assert np.all(np.isfinite(r)) and np.all(np.isfinite(w))
+        assert np.all(r <= np.asarray(a["hi"]) + 1e-15) and np.all(r >= np.asarray(a["lo"]) - 1e-15)
+        if k < 25:
+            assert np.allclose(r, a["hi"], rtol=0, atol=1e-12), (k, r)
+    assert np.all(r < np.asarray(a["hi"]))  # backing out of the limit still works

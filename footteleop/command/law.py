@@ -142,17 +142,19 @@ class HybridLaw:
             raw = (uj - u0) * sg + r0 + rho          # r_raw before this step's integration
             w = excess[src] * sk                     # rate part: clip(s k e, +-w_max) * ramp
             # w = 0 (elastic mode, the common case) stays 0 through the brake zone (0 <= a,
-            # b <= 0) and integrates nothing: skip it (with finite 1/brake; a brake of 0 gives
-            # inf and the full path keeps NumPy's NaN at raw = hi exactly)
-            if w != 0.0 or ib == math.inf:
+            # b <= 0) and integrates nothing: skip it
+            if w != 0.0:
                 w = wm if w > wm else w
                 w = -wm if w < -wm else w
                 if ramp < 1.0:
                     w *= ramp if ramp > 0.0 else 0.0
-                a = (hi - raw) * ib                  # brake zone: largest outward (+) rate
+                a = hi - raw                         # brake zone: largest outward (+) rate
+                # no brake zone (limit_brake = 0, ib = inf) is a hard stop; 0 * inf would be NaN
+                a = (1.0 if a > 0.0 else 0.0) if ib == math.inf else a * ib
                 a = 1.0 if a > 1.0 else a
                 a = (0.0 if a < 0.0 else a) * wm
-                b = (raw - lo) * ib                  # largest outward (-) rate, magnitude
+                b = raw - lo                         # largest outward (-) rate, magnitude
+                b = (1.0 if b > 0.0 else 0.0) if ib == math.inf else b * ib
                 b = 1.0 if b > 1.0 else b
                 b = -((0.0 if b < 0.0 else b) * wm)
                 w = w if w <= a else a
