@@ -12,7 +12,7 @@ import pytest
 from footteleop.bench import latency as L
 from footteleop.bench.goals import latency_goals
 from footteleop.bench.models import bench_arm
-from footteleop.bench.rate import RateLimiter
+from footteleop.input.pacing import RateLimiter
 from footteleop.bench.stats import summarize
 from footteleop.cli import main
 
@@ -46,7 +46,7 @@ class FakeClock:
 def test_rate_limiter_keeps_exact_deadlines(monkeypatch):
     """Deadlines are t0 + k*period exactly, whatever the loop body costs (no drift); a loop more
     than a period late re-anchors on now and counts an overrun instead of bursting."""
-    import footteleop.bench.rate as rate_mod
+    import footteleop.input.pacing as rate_mod
 
     clock = FakeClock()
     monkeypatch.setattr(rate_mod.time, "sleep", clock.sleep)

@@ -23,7 +23,7 @@ import pinocchio as pin
 from .hil import bench_udp
 from .inputs import DT, _keep_engaged, forces_at, make_pipeline
 from .models import BenchArm, bench_arm
-from .rate import RateLimiter
+from ..input.pacing import RateLimiter
 from .stats import summarize
 from .step import STEP_AXES, bench_step_delay
 

@@ -118,9 +118,10 @@ class Emulator:
         try:
             n = self.t.size
             total = self.n_frames
-            limiter = RateLimiter(self.rate, spin=self.spin)
+            # a device keeps its own clock: small lags are caught up, only a 0.1 s stall re-anchors
+            limiter = RateLimiter(self.rate, spin=self.spin, max_lag=0.1)
             self.epoch = time.perf_counter()
-            limiter.next = self.epoch
+            limiter.start_at(self.epoch)
             k = 0
             while not self._stop.is_set() and (total is None or k < total):
                 limiter.sleep()
