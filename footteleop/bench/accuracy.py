@@ -23,53 +23,31 @@ QUICK_REPLAY_S = 20.0
 
 
 def _cohort(quick: bool):
+    from footteleop.mapping.cohort import cohort_files
     from footteleop.paths import SUBJECTS_DIR
 
-    files = sorted(SUBJECTS_DIR.glob("subject*.csv"))
-    if not files:
-        from footteleop.errors import RecordingError
-
-        raise RecordingError(f"{SUBJECTS_DIR}: no subject*.csv; run 'footteleop simulate --cohort'")
+    files = cohort_files(SUBJECTS_DIR)
     return files[:1] if quick else files
 
 
 def paper_accuracy() -> dict:
     """The paper's table (section VI), percent: {method: {set: (mean, sd)}}."""
-    from footteleop.commands.reproduce import PAPER
+    from footteleop.mapping.cohort import PAPER
 
     return {m: {s: [float(v[0]), float(v[1])] for s, v in sets.items()} for m, sets in PAPER.items()}
 
 
 def direction_accuracy(quick: bool) -> dict:
     """Per method, per data set: mean and sd (ddof 1) over subjects, percent, and per subject."""
-    from footteleop.commands.reproduce import SETS
-    from footteleop.device import FootInterface
-    from footteleop.mapping import DEFAULT_MAPPING, MAPPINGS, fit_mapping
-    from footteleop.mapping.evaluation import evaluate_models, split_blocks
-    from footteleop.recording import read_recording
+    from footteleop.mapping.cohort import cohort_accuracy
 
-    device = FootInterface.default()
-    per = {m: {s: {} for s in SETS} for m in MAPPINGS}
-    synthetic = True
-    files = _cohort(quick)
-    for f in files:
-        rec = read_recording(f)
-        synthetic &= bool(rec.synthetic)
-        blocks = split_blocks(rec, device)
-        res = evaluate_models({m: fit_mapping(m, rec, device) for m in MAPPINGS}, blocks)
-        for m in MAPPINGS:
-            for s in SETS:
-                per[m][s][rec.subject] = 100.0 * res[m].get(s, float("nan"))
-    methods = {}
-    for m in MAPPINGS:
-        methods[m] = {}
-        for s in SETS:
-            a = np.array(list(per[m][s].values()), float)
-            methods[m][s] = {"mean": float(np.nanmean(a)),
-                             "sd": float(np.nanstd(a, ddof=1)) if a.size > 1 else float("nan"),
-                             "n_subjects": int(a.size), "per_subject": per[m][s]}
-    return {"methods": methods, "default": DEFAULT_MAPPING, "unit": "%", "synthetic": synthetic,
-            "fit_on": "set1 (single1 block)"}
+    res = cohort_accuracy(_cohort(quick))
+    methods = {m: {s: {"mean": 100.0 * r["mean"], "sd": 100.0 * r["sd"],
+                       "n_subjects": len(r["per_subject"]),
+                       "per_subject": {k: 100.0 * v for k, v in r["per_subject"].items()}}
+                   for s, r in sets.items()} for m, sets in res["methods"].items()}
+    return {"methods": methods, "default": res["default"], "unit": "%",
+            "synthetic": res["synthetic"], "fit_on": "set1 (single1 block)"}
 
 
 def tracking(quick: bool) -> dict:
