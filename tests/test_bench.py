@@ -116,7 +116,7 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
     assert res["machine"]["cores"] >= 1 and res["machine"]["versions"]["pinocchio"]
     rows = res["rows"]
     _finite_rows(rows)
-    for name in ("floor_us", "cycle_us", "cycle_unpaced_us", "scene_cycle_us", "ik_us",
+    for name in ("floor_us", "cycle_us", "cycle_spin_us", "cycle_unpaced_us", "scene_cycle_us", "ik_us",
                  "peer_pink_us", "hil_udp_us"):
         assert rows[name]["n"] > 0, name
     # the full cycle contains the floor's work, and the scene contains the foot cycle's

@@ -150,19 +150,21 @@ def _closed_loop(step, arm: BenchArm, targets) -> dict:
             "within_limits": inside}
 
 
-def bench_cycle(n: int, paced: bool, warmup: int = 500) -> dict:
+def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4) -> dict:
     """One Pipeline.step per cycle with a fresh sample every cycle (1 kHz input, the heavier
     case: the per-sample stages run every cycle), forces from subject01 resampled to 1 kHz.
 
     Timed from just before the sample is handed in to the return of the joint command. Paced:
     a RateLimiter at 1 kHz; ``wake_late_us`` is how late the loop woke after each deadline.
+    ``spin``: the limiter busy-waits this long before each deadline (>= the period: it never
+    sleeps, as a real-time loop that owns its core would).
     """
     pipe, rec, label = make_pipeline(1.0 / DT)
     F = forces_at(rec, 1.0 / DT, n + warmup)
     samples = np.empty(n, dtype=np.int64)
     late = np.empty(n, dtype=np.int64)
     clock = time.perf_counter_ns
-    rate = RateLimiter(1.0 / DT) if paced else None
+    rate = RateLimiter(1.0 / DT, spin=spin) if paced else None
     driving = 0
     for k in range(n + warmup):
         if rate is not None:
@@ -238,6 +240,8 @@ def run_latency(quick: bool = False, progress=None) -> dict:
     rows["floor_us"] = _row(bench_floor, n_of("floor", quick))
     say("cycle_us (1 kHz paced)")
     rows["cycle_us"] = _row(bench_cycle, n_of("cycle", quick), True)
+    say("cycle_spin_us (1 kHz paced, busy-waiting)")
+    rows["cycle_spin_us"] = _row(bench_cycle, n_of("cycle", quick), True, 500, 2 * DT)
     say("cycle_unpaced_us")
     rows["cycle_unpaced_us"] = _row(bench_cycle, n_of("cycle", quick), False)
     say("scene_cycle_us")

@@ -59,7 +59,7 @@ def markdown(header: list[str], body: list[list[str]]) -> list[str]:
             *("| " + " | ".join(esc(c) for c in r) + " |" for r in body)]
 
 
-LATENCY_ORDER = ["floor_us", "cycle_us", "cycle_unpaced_us", "scene_cycle_us", "ik_us",
+LATENCY_ORDER = ["floor_us", "cycle_us", "cycle_spin_us", "cycle_unpaced_us", "scene_cycle_us", "ik_us",
                  "peer_pink_us", "step_delay_ms", "rest_jitter", "hil_udp_us"]
 
 
@@ -158,6 +158,7 @@ def _mm(v) -> str:
 
 LATENCY_MD = [  # (row, label, goal names)
     ("cycle_us", "foot-arm cycle, sample in -> joint command, 1 kHz paced", ("cycle_p99", "cycle_p50_floor")),
+    ("cycle_spin_us", "the same, paced by busy-waiting the whole period (a loop that owns its core)", ()),
     ("cycle_unpaced_us", "the same, unpaced", ()),
     ("floor_us", "its floor: FK + frame Jacobian + one Ruckig update", ()),
     ("scene_cycle_us", "three arms in one cycle, 1 kHz paced", ("scene_p99",)),
