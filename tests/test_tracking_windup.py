@@ -36,6 +36,7 @@ def _replay(episode, enabled):
 
 def test_worst_episode_tip_error_below_1mm(episode):
     p, res = _replay(episode, True)
+    assert res.report["windup_clamps"] > 0
     drv = res.reason == ""
     assert drv.mean() > 0.5            # deadman holds between trials
     assert res.tip_error[drv].max() < 1e-3
@@ -97,3 +98,15 @@ def test_band_margins_move_the_tip_by_the_tip_margin(episode):
         d[j] = hi[j] - r_a[j]
         assert np.linalg.norm(tip(r_a + d) - tip(r_a)) <= w.tip_margin * (1 + 1e-6)
     assert hi[3] - r_a[3] == pytest.approx(math.radians(10.0))
+
+
+def test_report_counts_no_clamps_where_the_arm_follows():
+    """The report's windup_clamps is 0 on a stretch the arm follows (> 0 in the window above)."""
+    from footteleop.recording import read_recording
+    from footteleop.teleop import Pipeline
+
+    rec = read_recording("subject09.csv")
+    p = Pipeline.from_recording(rec)
+    blk = rec.block == "single2"
+    res = p.run(rec.forces[blk][:500], t=rec.t[blk][:500])
+    assert res.report["windup_clamps"] == 0 and p.report()["windup_clamps"] == 0

@@ -164,7 +164,8 @@ def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4) -> d
     samples = np.empty(n, dtype=np.int64)
     late = np.empty(n, dtype=np.int64)
     clock = time.perf_counter_ns
-    rate = RateLimiter(1.0 / DT, spin=spin) if paced else None
+    # the bench loop is alone in its process: spin without yielding (as the bench always did)
+    rate = RateLimiter(1.0 / DT, spin=spin, yield_gil=False) if paced else None
     driving = 0
     for k in range(n + warmup):
         if rate is not None:
@@ -203,7 +204,7 @@ def bench_scene(n: int, paced: bool = True, warmup: int = 500) -> dict:
     zero = np.zeros(4)
     samples = np.empty(n, dtype=np.int64)
     clock = time.perf_counter_ns
-    rate = RateLimiter(1.0 / DT) if paced else None
+    rate = RateLimiter(1.0 / DT, yield_gil=False) if paced else None
     for k in range(n + warmup):
         if rate is not None:
             rate.sleep()

@@ -14,13 +14,22 @@ from __future__ import annotations
 import time
 
 
-def sleep_until(deadline: float, spin: float = 0.0005, clock=time.perf_counter) -> None:
-    """Return at ``deadline`` (clock s): coarse sleep, then spin the last ``spin`` s."""
+def sleep_until(deadline: float, spin: float = 0.0005, clock=time.perf_counter,
+                yield_gil: bool = True) -> None:
+    """Return at ``deadline`` (clock s): coarse sleep, then spin the last ``spin`` s.
+
+    yield_gil: spin with ``time.sleep(0)`` (lets other threads run) or with a pure busy loop
+    (for a loop that owns its core: each ``sleep(0)`` is a syscall that can lose the core).
+    """
     remaining = deadline - clock()
     if remaining > spin:
         time.sleep(remaining - spin)
-    while clock() < deadline:
-        time.sleep(0)
+    if yield_gil:
+        while clock() < deadline:
+            time.sleep(0)
+    else:
+        while clock() < deadline:
+            pass
 
 
 class RateLimiter:
@@ -30,17 +39,19 @@ class RateLimiter:
     >>> for _ in range(3):
     ...     _ = rate.sleep()
 
-    max_lag: s behind the grid before it re-anchors (default one period).
+    max_lag: s behind the grid before it re-anchors (default one period); yield_gil: see
+    :func:`sleep_until`.
     """
 
     def __init__(self, frequency: float, spin: float = 0.0005, max_lag: float | None = None,
-                 clock=time.perf_counter):
+                 clock=time.perf_counter, yield_gil: bool = True):
         if not frequency > 0:
             raise ValueError(f"RateLimiter: frequency must be > 0 Hz, got {frequency}")
         self.period = 1.0 / float(frequency)
         self.spin = float(spin)
         self.max_lag = self.period if max_lag is None else float(max_lag)
         self._clock = clock
+        self.yield_gil = yield_gil
         self._next = clock() + self.period
         self.overruns = 0
         self.slack = 0.0  # s left before the last deadline when sleep() was called (< 0: late)
@@ -66,7 +77,7 @@ class RateLimiter:
             self.overruns += 1
             self._next = now  # re-anchor: do not burst through the missed deadlines
         else:
-            sleep_until(self._next, self.spin, self._clock)
+            sleep_until(self._next, self.spin, self._clock, self.yield_gil)
         deadline = self._next
         self._next += self.period
         return deadline

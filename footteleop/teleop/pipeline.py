@@ -265,7 +265,8 @@ class Pipeline:
                        cycles=self.cycles, mapping=self.mapping.name, rcm=rcm, tip=tip,
                        cycle_s=cyc, jl=self.joint_limit_violations,
                        vl=self.velocity_limit_violations, faults=self.guard.faults,
-                       holds=self.command.clutch.holds, synthetic=self._synthetic())
+                       holds=self.command.clutch.holds, synthetic=self._synthetic(),
+                       windup_clamps=self.windup.clamps)
 
     def _synthetic(self) -> bool | None:
         rec = getattr(self, "recording", None)
@@ -322,7 +323,7 @@ class Pipeline:
                 rcm=res.rcm_error, tip=res.tip_error, cycle_s=res.cycle_s,
                 jl=self.joint_limit_violations - jl0, vl=self.velocity_limit_violations - vl0,
                 faults=self.guard.faults, holds=self.command.clutch.holds,
-                synthetic=self._synthetic())
+                synthetic=self._synthetic(), windup_clamps=self.windup.clamps)
         return res
 
 
@@ -360,7 +361,8 @@ def _pct(x: np.ndarray, scale: float) -> dict:
     return {"max": float(x.max() * scale), "p99": float(np.percentile(x, 99) * scale)}
 
 
-def summary(n_samples, cycles, mapping, rcm, tip, cycle_s, jl, vl, faults, holds, synthetic):
+def summary(n_samples, cycles, mapping, rcm, tip, cycle_s, jl, vl, faults, holds, synthetic,
+            windup_clamps=0):
     """The report dict (units in the key names)."""
     return {
         "samples": int(n_samples),
@@ -373,6 +375,8 @@ def summary(n_samples, cycles, mapping, rcm, tip, cycle_s, jl, vl, faults, holds
         "velocity_limit_violations": int(vl),
         "faults": {k: int(v) for k, v in faults.items()},
         "holds": {k: int(v) for k, v in holds.items()},
+        # cycles where the reference was pulled back to what the arm achieved (teleop/windup.py)
+        "windup_clamps": int(windup_clamps),
         "cycle_us": ({"p50": float(np.percentile(cycle_s, 50) * 1e6),
                       "p99": float(np.percentile(cycle_s, 99) * 1e6),
                       "max": float(cycle_s.max() * 1e6)} if len(cycle_s) else {}),
