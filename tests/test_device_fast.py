@@ -163,3 +163,24 @@ def test_bad_shapes_and_limits():
     with pytest.raises(KinematicsError) as batch:
         DEV.pose_from_forces_batch(edge[None])
     assert str(single.value) == str(batch.value)
+
+
+def test_modes_without_pose_gives_the_same_flags_and_excess():
+    """pose=False (the control loop's form) skips the FK while no spring is bottomed; the flags
+    and the excess equal the full call on readings inside and beyond the boundary."""
+    from footteleop.device import FootInterface, ModesScratch
+
+    dev = FootInterface.default()
+    rng = np.random.default_rng(7)
+    box = dev.workspace
+    F = dev.forces_from_intent_batch(rng.uniform(-1.3, 1.3, (400, 4)) * box)
+    F = F + rng.normal(0, 0.02, F.shape)
+    s = ModesScratch()
+    skipped = 0
+    for f in F:
+        full = dev.modes(f)
+        fast = dev.modes(f, out=s, pose=False)
+        assert np.array_equal(full.isometric, fast.isometric)
+        assert np.array_equal(full.excess, fast.excess)
+        skipped += bool(np.isnan(fast.pose[0]))
+    assert 0 < skipped < len(F)  # both paths were exercised

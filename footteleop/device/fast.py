@@ -102,12 +102,20 @@ class SingleSample:
         out[0], out[1], out[2], out[3] = x, y, phi, theta
         return out
 
-    def modes(self, forces, out: ModesScratch | None = None) -> ModeState:
-        """ModeState for one reading (8,), as ``modes.mode_state`` on the batch row."""
+    def modes(self, forces, out: ModesScratch | None = None, pose: bool = True) -> ModeState:
+        """ModeState for one reading (8,), as ``modes.mode_state`` on the batch row.
+
+        pose=False: skip the forward kinematics when no spring is bottomed (x, y, phi are then
+        elastic with zero excess whatever the pose: the excess sums over bottomed springs only);
+        ``.pose`` is NaN then. The flags and the excess are the same as with pose=True.
+        """
         f = self._readings(forces, "modes")
-        x, y, phi, theta, geo = self._pose(f)
         fb, fb_on = self._fb, self._fb_on
         bot = [f[i] >= fb_on[i] for i in range(6)]
+        if pose or True in bot:
+            x, y, phi, theta, geo = self._pose(f)
+        else:
+            x = y = phi = theta = float("nan")
         e0 = e1 = e2 = 0.0
         iso0 = iso1 = iso2 = False
         if True in bot:

@@ -272,13 +272,15 @@ class FootInterface:
         out[:, 3] = pitch_angle(F[:, 6], F[:, 7], cfg.levers, cfg.k_pitch, cfg.theta_stop)
         return out
 
-    def modes(self, forces, out: ModesScratch | None = None) -> ModeState:
+    def modes(self, forces, out: ModesScratch | None = None, pose: bool = True) -> ModeState:
         """Elastic/isometric state per DOF from readings (8,) (see footteleop.device.modes).
 
         Single-sample path in Python floats (fast.py); equals the modes_batch row (flags exactly,
         pose/excess to ~1 ulp). out: a ModesScratch to overwrite instead of allocating four arrays.
+        pose=False: the control loop's form, which skips the forward kinematics while no spring
+        is bottomed (``.pose`` NaN then; flags and excess unchanged).
         """
-        return self._single.modes(forces, out)
+        return self._single.modes(forces, out, pose)
 
     def modes_batch(self, forces) -> ModeState:
         """(n, 8) readings -> ModeState with (n, 4) arrays; row i equals modes(forces[i])."""

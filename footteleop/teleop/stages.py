@@ -13,7 +13,6 @@ arrives; per-cycle stages (command, trajectory, IK) run every control cycle.
 
 from __future__ import annotations
 
-import operator
 
 import numpy as np
 
@@ -80,52 +79,23 @@ class MappingStage:
 class ModesStage:
     """Elastic/isometric state per foot DOF from the device model (``device.modes``).
 
-    One shortcut keeps the common case cheap on the 1 kHz path: with no spring bottomed
-    (``f_i < f_0i + k_i travel - bottom_tolerance`` for i = 1..6), x, y and phi are elastic and
-    their excess is 0 whatever the pose (``modes.mode_state``: the excess sums over bottomed
-    springs only), so the pose (the forward kinematics) is not needed; only the pitch terms
-    (``pitch_excess``, the stop test, eqs. (8)-(10)) are evaluated, as in ``mode_state``.
-    Otherwise ``device.modes(f, out=scratch)`` (its single-sample path, Gauss-Newton refined
-    pose included) runs. Equal to ``device.modes_batch`` row by row (tested on a replay). Why
-    the shortcut stays: measured on subject 9's synthetic (noisy) readings, 2.5 us median per
-    sample with it vs 36 us for ``device.modes(f, out=scratch)`` on every sample (noise makes
-    every reading take the Gauss-Newton path); with 1 kHz input that is ~half a cycle.
+    Uses the device's control-loop form ``modes(f, out=scratch, pose=False)``: while no spring is
+    bottomed it skips the forward kinematics (measured on subject 9's synthetic, noisy readings:
+    ~2.5 us per sample instead of ~36 us, since noise sends every full pose through
+    Gauss-Newton). Equal to ``device.modes_batch`` row by row in flags and excess (tested).
     """
 
     def __init__(self, device):
         from ..device.fast import ModesScratch
 
         self.device = device
-        cfg = device.config
-        self._bottom = np.asarray(device.bottom_forces, float) - cfg.bottom_tolerance
-        self._levers = (float(cfg.levers[0]), float(cfg.levers[1]))
-        self._kp = (float(cfg.k_pitch[0]), float(cfg.k_pitch[1]))
-        self._stop = float(cfg.theta_stop)
-        self._tol_m = cfg.bottom_tolerance * min(cfg.levers)
         self._scratch = ModesScratch()
-        self._bottom_l = self._bottom.tolist()
-        self.isometric = np.zeros(4, dtype=bool)
-        self.excess = np.zeros(4)
+        self.isometric = self._scratch.isometric
+        self.excess = self._scratch.excess
 
     def step(self, forces):
-        f = forces
-        iso, ex = self.isometric, self.excess
-        fl = f.tolist() if isinstance(f, np.ndarray) else [float(v) for v in f]
-        # any f_i >= bottom_i (i = 1..6) <=> max(f_i - bottom_i) >= 0 (exact); on floats
-        if max(map(operator.sub, fl[:6], self._bottom_l)) >= 0.0:
-            ms = self.device.modes(f, out=self._scratch)
-            iso[:] = ms.isometric
-            ex[:] = ms.excess
-            return iso, ex
-        iso[:3] = False
-        ex[:3] = 0.0
-        f7, f8 = fl[6], fl[7]
-        M = f7 * self._levers[0] - f8 * self._levers[1]
-        lim = (self._kp[0] if M > 0 else self._kp[1]) * self._stop
-        aM = abs(M)
-        ex[3] = (1.0 if M > 0 else -1.0 if M < 0 else 0.0) * max(aM - lim, 0.0)
-        iso[3] = aM >= lim - self._tol_m
-        return iso, ex
+        ms = self.device.modes(forces, out=self._scratch, pose=False)
+        return ms.isometric, ms.excess
 
     def batch(self, forces):
         F = np.asarray(forces, dtype=float)
