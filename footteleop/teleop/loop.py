@@ -1,0 +1,409 @@
+"""The live loop: a live input source -> :class:`~footteleop.teleop.Pipeline` -> joint command.
+
+One iteration (docs/live.md)::
+
+    s = source.read(timeout)            # next valid sample or None (bad frames never get here)
+    sample:  watchdog.feed(s.t_host); tare while taring; pipeline.step(forces, t) -> q;
+             latency = perf_counter() - s.t_host; recorder.write (after q is out)
+    none by the deadline:  pipeline.step(None, t)   # zero-order hold; keeps the law/Ruckig/IK at
+                                                    # the control rate when the input is slower
+    supervise: watchdog.check(now) -> hold (disengage) + alert; keys / auto-engage; viewer
+    joint command out: q_cmd = the pipeline's q while engaged, frozen while held
+
+The loop is **sample-driven**: a sample is stepped the moment it is received (latency = the
+pipeline's compute only), and a filler cycle runs when no sample arrived ``1.5 / rate_hz`` s after
+the last step (then every ``1 / rate_hz`` s). With a 1 kHz device this is one cycle per sample;
+with a 50 Hz replay the control still runs at 1 kHz between samples. When samples are already
+waiting behind the one just read (the host fell behind: a pipeline step costs ~0.3-0.7 ms here),
+the newest wins: the older ones are recorded and feed the watchdog and the tare but are not
+stepped (``coalesced``), so latency stays bounded instead of a backlog growing (for UDP the
+backlog sits in the socket, where ``t_host`` cannot see it). A sample older than
+``max_lag`` on arrival (the loop fell behind) is recorded and feeds the watchdog but is not
+stepped (``stale_skipped``), so latency stays bounded instead of a backlog growing.
+
+Safety (issue 6): the arm starts held; the operator engages (``request_engage``, Enter/'c' in
+the terminal). No valid sample for ``watchdog_timeout`` (50 ms) holds the arm (the pipeline's
+clutch is opened) and alerts; a returning stream only makes re-engagement *possible*.
+``auto_engage`` (s) re-engages by itself once the stream has been back that long: **for
+unattended tests only**, never with a person at the pedal.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import sys
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .ring import Ring, _pct_us
+
+
+@dataclass
+class LiveConfig:
+    """Live-loop settings (SI). ``auto_engage``: None (operator only) or s of fresh stream after
+    which the loop engages by itself (unattended tests). ``tare``: find f0 from a rest window at
+    start (0.5 s). ``max_lag``: s; older samples are not stepped. ``max_coalesce``: at most this many
+    waiting samples are skipped for the newest per cycle. ``viewer_hz``: publish rate."""
+
+    watchdog_timeout: float = 0.050
+    auto_engage: float | None = None
+    tare: bool = True
+    tare_window: float = 0.5
+    max_lag: float = 0.020
+    max_coalesce: int = 64
+    viewer_hz: float = 30.0
+
+
+def _stderr(msg: str) -> None:
+    print(f"teleop: {msg}", file=sys.stderr, flush=True)
+
+
+class LiveLoop:
+    """Run ``pipeline`` (a :class:`~footteleop.teleop.Pipeline`, or anything with ``step(forces
+    | None, t) -> out`` with ``out.q``, ``engage() -> bool``, ``disengage()``, ``report()``) on
+    the samples of ``source`` (a connected :class:`~footteleop.input.InputSource`).
+
+    recorder: a :class:`LiveRecorder` (or None). send_time: callable t_device -> perf_counter
+    send time (the emulator's clock; gives the end-to-end latency). keys: a :class:`KeyReader`
+    (or anything with a ``keys`` queue). viewer: a ViewerThread (``publish(ViewerState)``).
+    on_cycle: ``f(loop, out, sample_or_None)`` after every step, on the loop thread (tests).
+    input_rate_hz: expected sample rate (tare window length).
+
+    API (thread-safe requests, served on the loop thread): :meth:`request_engage`,
+    :meth:`request_disengage`, :meth:`request_tare`, :meth:`stop`. :meth:`run` blocks and
+    returns the report.
+    """
+
+    def __init__(self, source, pipeline, config: LiveConfig | None = None, recorder=None,
+                 send_time=None, keys=None, viewer=None, on_cycle=None,
+                 input_rate_hz: float = 1000.0, rate_hz: float | None = None, alert=_stderr,
+                 device=None):
+        self.source = source
+        self.pipeline = pipeline
+        self.config = config or LiveConfig()
+        self.recorder = recorder
+        self.send_time = send_time
+        self.keys = keys
+        self.viewer = viewer
+        self.on_cycle = on_cycle
+        self.alert = alert
+        self.device = device
+        self.input_rate_hz = float(input_rate_hz)
+        pc = getattr(pipeline, "pconfig", None)
+        self.rate_hz = float(rate_hz or (pc.rate_hz if pc is not None else 1000.0))
+        self.period = 1.0 / self.rate_hz
+        from ..input import Watchdog
+
+        self.watchdog = Watchdog(self.config.watchdog_timeout)
+        self._requests: queue.SimpleQueue[str] = queue.SimpleQueue()
+        self._stop = threading.Event()
+        self.engaged = False
+        self.tared = not self.config.tare
+        self.f0: np.ndarray | None = None
+        self._tare = None
+        self._trips_seen = 0
+        self._back_since: float | None = None
+        self._t_last = -math.inf
+        self._fed = -math.inf
+        self._last_forces: np.ndarray | None = None
+        self._next_publish = 0.0
+        self.latency = Ring()
+        self.e2e = Ring()
+        self.cycles = self.sample_steps = self.filler_steps = self.stale_skipped = 0
+        self.coalesced = 0
+        self.engages = self.tares = 0
+        self.t_first_device: float | None = None
+        self.t_last_device: float | None = None
+        self.n_samples = 0
+        self.ended = ""
+        self.out = None
+        #: the joint command out (rad), see _command
+        self.q_cmd: np.ndarray | None = None
+        self.t0 = time.perf_counter()
+        if self.config.tare:
+            self.request_tare()
+
+    # ---------------------------------------------------------------- requests (any thread)
+    def request_engage(self) -> None:
+        """The operator's clutch: engage on the next cycle (if the stream is fresh, tared)."""
+        self._requests.put("engage")
+
+    def request_disengage(self) -> None:
+        self._requests.put("disengage")
+
+    def request_tare(self) -> None:
+        """Hold the arm, take f0 from the next rest window (0.5 s), then wait for an engage."""
+        self._requests.put("tare")
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    # ---------------------------------------------------------------- the loop
+    def run(self, duration: float | None = None) -> dict:
+        """Loop until ``duration`` s, :meth:`stop`, the end of a replay, 'q' or Ctrl-C; returns
+        the report (also on Ctrl-C: KeyboardInterrupt ends the loop cleanly)."""
+        src = self.source
+        self.t0 = t0 = time.perf_counter()
+        end = math.inf if duration is None else t0 + float(duration)
+        last_step = t0
+        after_sample = True
+        self.ended = "stopped"
+        try:
+            while not self._stop.is_set():
+                now = time.perf_counter()
+                if now >= end:
+                    self.ended = "duration"
+                    break
+                deadline = last_step + (1.5 if after_sample else 1.0) * self.period
+                s = src.read(timeout=max(0.0, min(deadline, end) - now))
+                if s is not None:
+                    # latest value wins: samples already waiting behind this one (the host fell
+                    # behind) are recorded and fed to the watchdog, only the newest is stepped
+                    batch = [s]
+                    for _ in range(self.config.max_coalesce):
+                        nxt = src.read(timeout=0.0)
+                        if nxt is None:
+                            break
+                        batch.append(nxt)
+                    if len(batch) > 1:
+                        # a backlog was received all at once after a host stall: its arrival
+                        # times are spread back by the device clock (anchored at the newest,
+                        # so no drift), so the stall of *this* process does not look like a
+                        # stream gap to the watchdog; a real gap is in the device clock too
+                        tn, dn = batch[-1].t_host, batch[-1].t_device
+                        for smp in batch[:-1]:
+                            est = min(smp.t_host, max(self._fed, tn - (dn - smp.t_device)))
+                            self._on_sample(smp, step=False, t_feed=est)
+                            self.coalesced += 1
+                    last_step = self._on_sample(batch[-1])
+                    after_sample = True
+                elif getattr(src, "exhausted", False):
+                    self.ended = "stream_end"
+                    break
+                elif time.perf_counter() >= deadline:
+                    last_step = self._step(None, None)
+                    after_sample = False
+                self._supervise(time.perf_counter())
+        except KeyboardInterrupt:
+            self.ended = "interrupted"
+        finally:
+            self.duration = time.perf_counter() - t0
+        return self.report()
+
+    def _t(self, now: float) -> float:
+        t = now - self.t0
+        if not t > self._t_last:             # samples of one serial chunk share a t_host
+            t = self._t_last + 1e-7
+        self._t_last = t
+        return t
+
+    def _step(self, forces, sample) -> float:
+        out = self.pipeline.step(forces, self._t(time.perf_counter()))
+        self._command(out.q)
+        t_out = time.perf_counter()          # the joint command is out
+        self.out = out
+        self.cycles += 1
+        if sample is None:
+            self.filler_steps += 1
+        else:
+            self.sample_steps += 1
+            self.latency.push(t_out - sample.t_host)
+            if self.send_time is not None:
+                self.e2e.push(t_out - self.send_time(sample.t_device))
+        if self.on_cycle is not None:
+            self.on_cycle(self, out, sample)
+        return t_out
+
+    def _on_sample(self, s, step: bool = True, t_feed: float | None = None) -> float:
+        t_feed = s.t_host if t_feed is None else t_feed
+        self.watchdog.feed(t_feed)
+        self._fed = t_feed
+        if self._back_since is None:
+            self._back_since = t_feed
+        self.n_samples += 1
+        if self.t_first_device is None:
+            self.t_first_device = s.t_device
+        self.t_last_device = s.t_device
+        forces = s.forces
+        self._last_forces = forces
+        if self._tare is not None:
+            self._tare_step(forces)
+        if not step:
+            t_step = time.perf_counter()
+        elif time.perf_counter() - s.t_host > self.config.max_lag:
+            self.stale_skipped += 1
+            t_step = time.perf_counter()
+        else:
+            t_step = self._step(forces, s)
+        if self.recorder is not None:
+            self.recorder.write(s.t_device, forces)
+        return t_step
+
+    def _command(self, q) -> None:
+        """The joint command out, ``q_cmd``: frozen while the loop holds (not engaged: start,
+        watchdog trip, tare, operator hold), so the arm does not move at all, even while the
+        pipeline's IK still converges in the nullspace about a held RCM target; after an
+        engage it slews to the pipeline's q at most ``qd_step`` (v_max dt) per cycle."""
+        if self.q_cmd is None:
+            self.q_cmd = np.array(q, float)
+            self._dq = np.zeros_like(self.q_cmd)
+            step = getattr(self.pipeline, "qd_step", None)
+            self._qd_step = np.full(self.q_cmd.shape, np.inf) if step is None else \
+                np.asarray(step, float)
+            return
+        if not self.engaged:
+            return
+        np.subtract(q, self.q_cmd, out=self._dq)
+        np.clip(self._dq, -self._qd_step, self._qd_step, out=self._dq)
+        self.q_cmd += self._dq
+
+    # ---------------------------------------------------------------- tare, clutch, keys
+    def _tare_step(self, forces) -> None:
+        self._tare.step(forces)
+        if self._tare.ready:
+            f0 = self._tare.home
+            self._tare = None
+            self.f0 = f0
+            model = getattr(getattr(self.pipeline, "mapping", None), "model", None)
+            if model is not None and hasattr(model, "set_home"):
+                model.set_home(f0)
+            deadman = getattr(getattr(self.pipeline, "command", None), "deadman", None)
+            if deadman is not None:
+                deadman.home[:] = f0          # foot off = back at *this* rest pretension
+            self.tared = True
+            self.tares += 1
+            self.alert("tared (f0 from a %.1f s rest window); %s" % (
+                self.config.tare_window,
+                "auto-engage armed (unattended test mode)" if self.config.auto_engage is not None
+                else "press Enter or 'c' to engage"))
+
+    def _start_tare(self) -> None:
+        from ..signal import Tare
+
+        self._disengage()
+        self.tared = False
+        self._tare = Tare.for_rate(self.input_rate_hz, self.config.tare_window)
+        self.alert("taring: hold the foot still at home")
+
+    def _engage(self, now: float) -> bool:
+        if not self.tared:
+            self.alert("cannot engage yet: taring (hold the foot still)")
+            return False
+        if self.engaged:
+            return True
+        if not self.watchdog.reengage():
+            self.alert("cannot engage: no fresh input stream")
+            return False
+        if not self.pipeline.engage():
+            self.alert("cannot engage: the pipeline has no fresh sample yet")
+            return False
+        self.engaged = True
+        self.engages += 1
+        self.alert("engaged: the foot drives the arm (Enter/'c' re-engages, 'd' holds, "
+                   "'t' tares, 'q' quits)")
+        return True
+
+    def _disengage(self) -> None:
+        self.pipeline.disengage()
+        self.engaged = False
+
+    def _supervise(self, now: float) -> None:
+        wd = self.watchdog
+        wd.check(now)
+        if wd.trips != self._trips_seen:
+            self._trips_seen = wd.trips
+            self._back_since = None
+            self._disengage()
+            self.alert(f"INPUT LOST: no valid sample for {wd.timeout * 1e3:.0f} ms, arm held; "
+                       "re-engage (Enter/'c') once the stream is back")
+        if self.keys is not None:
+            while True:
+                try:
+                    ch = self.keys.keys.get_nowait()
+                except queue.Empty:
+                    break
+                self._key(ch)
+        while True:
+            try:
+                req = self._requests.get_nowait()
+            except queue.Empty:
+                break
+            if req == "engage":
+                self._engage(now)
+            elif req == "disengage":
+                self._disengage()
+                self.alert("disengaged: arm held")
+            elif req == "tare":
+                self._start_tare()
+        a = self.config.auto_engage
+        if (a is not None and not self.engaged and self.tared and self._back_since is not None
+                and wd.fresh(now) and now - self._back_since >= a):
+            self._engage(now)
+        if self.viewer is not None and now >= self._next_publish and self.out is not None:
+            self._next_publish = now + 1.0 / self.config.viewer_hz
+            self._publish()
+
+    def _key(self, ch: str) -> None:
+        if ch in ("\n", "\r", "c", "C", " "):
+            self.request_engage()
+        elif ch in ("d", "D"):
+            self.request_disengage()
+        elif ch in ("t", "T"):
+            self.request_tare()
+        elif ch in ("q", "Q"):
+            self.ended = "quit"
+            self.stop()
+
+    def _publish(self) -> None:
+        try:
+            from ..viewer import ViewerState
+
+            p = self.pipeline
+            snap = p.snapshot()
+            q = {a.name: np.asarray(a.q_home, float) for a in p.scene.arms}
+            q[p.arm.name] = snap["q"]
+            pedal = np.zeros(4)
+            if self.device is not None and self._last_forces is not None:
+                try:
+                    pedal = np.asarray(self.device.pose_from_forces(self._last_forces), float)
+                except Exception:   # noqa: BLE001 - a pose the device model refuses: show home
+                    pass
+            self.viewer.publish(ViewerState(q=q, pedal=pedal, modes=snap["isometric"],
+                                            clutch=bool(snap["hold"]), t=snap["t"]))
+        except Exception as exc:    # noqa: BLE001 - the viewer must never stop the loop
+            self.alert(f"viewer off ({type(exc).__name__}: {exc})")
+            self.viewer = None
+
+    # ---------------------------------------------------------------- report
+    def report(self) -> dict:
+        st = self.source.stats
+        span = None
+        if self.t_first_device is not None and self.n_samples > 1:
+            span = self.t_last_device - self.t_first_device
+        rate = (self.n_samples - 1) / span if span else None
+        pr = self.pipeline.report() if hasattr(self.pipeline, "report") else {}
+        return {
+            "input": {"uri": getattr(self.source, "uri", ""), **st.as_dict(),
+                      "rate_hz": rate, "expected_rate_hz": self.input_rate_hz},
+            "watchdog_trips": int(self.watchdog.trips),
+            "watchdog_timeout_ms": self.watchdog.timeout * 1e3,
+            "latency_us": _pct_us(self.latency.values()),
+            "latency_definition": "host receive (Sample.t_host) to joint command out "
+                                  "(Pipeline.step returned)",
+            "end_to_end_latency_us": (_pct_us(self.e2e.values()) if self.send_time else None),
+            "loop": {"rate_hz": self.rate_hz, "cycles": self.cycles,
+                     "sample_steps": self.sample_steps, "filler_steps": self.filler_steps,
+                     "stale_skipped": self.stale_skipped, "coalesced": self.coalesced,
+                     "engages": self.engages,
+                     "tares": self.tares, "engaged_at_end": self.engaged,
+                     "auto_engage_s": self.config.auto_engage,
+                     "duration_s": getattr(self, "duration", None), "ended": self.ended},
+            "recording": ({"path": str(self.recorder.path), "samples": self.recorder.count}
+                          if self.recorder is not None else None),
+            "pipeline": pr,
+        }
+

@@ -1,0 +1,63 @@
+"""The live loop's raw-stream recorder (recording format, flushed per row, fsynced in a thread)."""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+
+
+class LiveRecorder:
+    """The raw stream in the recording format (footteleop.recording.RecordingWriter), row by row.
+
+    Every row is flushed to the OS at once (a Ctrl-C, crash or kill -9 loses nothing written);
+    a background thread fsyncs the file every ``sync_s`` s, so a power loss costs at most that
+    much. ``t`` is the device clock (s, unwrapped); a device restart (clock back to 0) is shifted
+    to continue after the last row, as the format needs strictly increasing t.
+    """
+
+    def __init__(self, path, meta: dict | None = None, sync_s: float = 0.2):
+        from ..recording import RecordingWriter
+
+        self.writer = RecordingWriter(path, meta or {}, flush_s=0.0)
+        self.path = self.writer.path
+        self._offset = 0.0
+        self._last = -math.inf
+        self._stop = threading.Event()
+        self.sync_s = float(sync_s)
+        # fsync on a second descriptor of the same file: it syncs the inode's dirty pages
+        self._fd = os.open(self.path, os.O_RDONLY)
+        self._thread = threading.Thread(target=self._sync, name="footteleop-record-sync",
+                                        daemon=True)
+        self._thread.start()
+
+    @property
+    def count(self) -> int:
+        return self.writer.count
+
+    def write(self, t_device: float, forces, block: str = "", trial: int = 0,
+              target: str = "") -> None:
+        t = t_device + self._offset
+        if not t > self._last + 5e-7:     # the format keeps 1 us: rows must differ by >= 1 us
+            self._offset += self._last + 1e-6 - t
+            t = self._last + 1e-6
+        self._last = t
+        self.writer.write(t, forces, block, trial, target)
+
+    def _sync(self) -> None:
+        while not self._stop.wait(self.sync_s):
+            try:
+                os.fsync(self._fd)
+            except OSError:
+                return
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(1.0)
+        self.writer.close()
+        try:
+            os.fsync(self._fd)
+        except OSError:
+            pass
+        os.close(self._fd)
+
