@@ -2,7 +2,10 @@
 
 Bad input (recording, mapping, subject model, hand source, flags) ends with one line
 ``third_hand: error: ...`` on stderr and exit code 2; Ctrl-C with ``third_hand: interrupted``
-and exit code 130. The meshcat server and the viewer thread are stopped in ``finally`` either
+and exit code 130. The viewer runs in its own process, fed through shared memory
+(footteleop.viewer.process); a stalled or dead viewer is reported once on stderr and in the
+report's ``viewer.notices``, and the replay goes on. The meshcat server and the viewer process
+are stopped in ``finally`` either
 way (the server's own atexit/SIGTERM handlers are the second line of defence), and
 ``screenshot`` kills its chromium process group whatever happens.
 """
@@ -46,6 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "PNG to PATH and exit")
     p.add_argument("--viewer-rate", type=float, default=30.0, metavar="HZ",
                    help="viewer drawing rate, <= 60 Hz (default 30)")
+    p.add_argument("--realtime", action="store_true",
+                   help="keep deadlines: gc frozen (collected in idle time), the loop pinned to "
+                        "a CPU, SCHED_FIFO where the OS allows it (reported when not)")
     return p
 
 
@@ -68,28 +74,25 @@ def main(argv=None) -> int:
                            mapping=args.mapping, subject_model=args.subject_model,
                            hands=args.hands)
         demo = ThirdHand(opts)
-        publish = None
+        publish = check = None
         if not args.no_viewer:
-            from ..viewer import MeshcatServer, SceneViewer, ViewerThread
+            from ..viewer import MeshcatServer
+            from ..viewer.process import ViewerProcess
 
             server = MeshcatServer().start()
-            sv = SceneViewer(demo.scene, server.visualizer())
+            cpus = _viewer_cpus() if args.realtime else None
+            vt = ViewerProcess.for_scene(demo.scene, server.zmq_url, rate_hz=args.viewer_rate,
+                                         cpus=cpus, alert=_notice).start()
             print(f"{PROG}: viewer at {server.web_url}", flush=True)
-            vt = ViewerThread(sv, rate_hz=args.viewer_rate).start()
-            publish = vt.publish
+            publish, check = vt.publish, vt.check
         rec = demo.replay
         print(f"{PROG}: replaying {demo.path.name} ({rec.t[-1] - rec.t[0]:.1f} s"
               f"{', synthetic' if demo.recording.synthetic else ''}) at speed {opts.speed:g}, "
               f"mapping {demo.pipeline.mapping.name}, hands {opts.hands}", flush=True)
-        report = demo.run(publish=publish)
+        report = demo.run(publish=publish, check=check, realtime=args.realtime)
         if vt is not None:
             _wait_drawn(vt, demo.final_t)
-            report["viewer"] = {"url": server.web_url, "published": vt.published,
-                                "drawn": vt.drawn, "errors": vt.errors,
-                                "rate_hz": args.viewer_rate,
-                                "camera_position": [float(v) for v in sv.camera_position],
-                                "camera_target": [float(v) for v in sv.target],
-                                "camera_fov_deg": float(sv.camera_fov)}
+            report["viewer"] = {"url": server.web_url, **vt.status()}
         if args.screenshot and not report["interrupted"]:
             from ..viewer import screenshot
 
@@ -125,16 +128,34 @@ def _wait_drawn(vt, t_final: float, timeout: float = 5.0) -> None:
     """Until the viewer has drawn the final snapshot (or failed, or ``timeout`` s)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        last = vt.last_drawn
-        if last is not None and last.t == t_final:
+        if vt.last_drawn_t == t_final:
             return
+        vt.check()
         time.sleep(0.02)
+
+
+def _notice(msg: str) -> None:
+    print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
+
+
+def _viewer_cpus():
+    """With --realtime the loop takes the last allowed CPU; the viewer gets the others."""
+    import os
+
+    try:
+        allowed = sorted(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return None
+    return allowed[:-1] if len(allowed) > 1 else None
 
 
 def _summary(r: dict) -> None:
     c, e, k = r["cycle_us"], r["rcm_error_mm"], r["tracking_error_mm"]
+    d = r.get("deadlines") or {}
+    miss = (f"deadline misses {d['deadline_misses']} ({100 * d['deadline_miss_fraction']:.3g} %)"
+            "; " if d.get("deadline_miss_fraction") is not None and d.get("paced") else "")
     print(f"{PROG}: {r['cycles']} cycles ({r['samples']} samples) in {r['wall_s']:.1f} s; "
-          f"cycle p50 {c['p50']:.0f} us, p99 {c['p99']:.0f} us; "
+          f"cycle p50 {c['p50']:.0f} us, p99 {c['p99']:.0f} us, p99.9 {c['p999']:.0f} us; {miss}"
           f"RCM max {e['max']:.4f} mm; tracking p99 {k['p99']:.4f} mm; "
           f"joint-limit violations {r['joint_limit_violations']}"
           + ("  [synthetic data]" if r["synthetic"] else ""), flush=True)

@@ -25,12 +25,12 @@ def percentiles(x: np.ndarray, scale: float = 1.0) -> dict:
 
 
 def timing(x_s: np.ndarray) -> dict:
-    """{"p50", "p99", "max"} of durations x (s), in microseconds."""
+    """{"p50", "p99", "p999", "max"} of durations x (s), in microseconds."""
     x = np.asarray(x_s, dtype=float)
     if x.size == 0:
-        return {"p50": None, "p99": None, "max": None}
+        return {"p50": None, "p99": None, "p999": None, "max": None}
     return {"p50": float(np.percentile(x, 50) * 1e6), "p99": float(np.percentile(x, 99) * 1e6),
-            "max": float(x.max() * 1e6)}
+            "p999": float(np.percentile(x, 99.9) * 1e6), "max": float(x.max() * 1e6)}
 
 
 class ArmStats:

@@ -31,6 +31,12 @@ from .report import ArmStats, timing, worst
 REENGAGE = ("disengaged", "input_loss")
 
 
+def _saturated(o):
+    """The cycle's per-DOF ``saturated`` flags where the pipeline reports them, else all False."""
+    sat = getattr(o, "saturated", None)
+    return np.zeros(4, bool) if sat is None else np.asarray(sat, bool)
+
+
 @dataclass
 class DemoOptions:
     """What the command line sets (see demos/third_hand.py --help); SI units."""
@@ -176,15 +182,26 @@ class ThirdHand:
             q[h.name] = h.q
         return ViewerState(q=q, pedal=self.pedal[max(k_sample, 0)], tip_commanded=t_cmd,
                            tip_actual=self._fk.oMf[self.foot.tool_frame].translation,
-                           modes=o.isometric, clutch=bool(o.hold), t=o.t)
+                           modes=o.isometric, clutch=bool(o.hold), t=o.t,
+                           saturated=_saturated(o))
 
-    def run(self, publish=None, publish_hz: float = 60.0, slack: float = 0.002) -> dict:
+    def run(self, publish=None, publish_hz: float = 60.0, spin: float = 3e-4,
+            check=None, realtime: bool = False) -> dict:
         """Replay the recording (cut to ``duration``); returns the report dict.
 
         publish: called with a ViewerState at most ``publish_hz`` times per wall second (e.g.
-        ``ViewerThread.publish``). Ctrl-C (KeyboardInterrupt) ends the replay early; the report
-        then covers the cycles run and says ``"interrupted": true``.
+        ``ViewerProcess.publish``). check: called with perf_counter now after each publish (a
+        non-blocking viewer health check, ``ViewerProcess.check``). realtime: gc frozen and
+        collected only in the slack, the loop pinned to a CPU, SCHED_FIFO where allowed
+        (footteleop.teleop.realtime; refusals are reported, never fatal). Paced (speed > 0):
+        cycle k starts at ``wall0 + k dt / speed``, a coarse sleep then a spin of ``spin`` s
+        (footteleop.input.pacing.sleep_until). Ctrl-C (KeyboardInterrupt) ends the replay
+        early; the report then covers the cycles run and says ``"interrupted": true``.
         """
+        from ..input.pacing import sleep_until
+        from ..teleop.deadlines import CycleTrace
+        from ..teleop.realtime import IdleGC, enter_realtime, leave_realtime
+
         pipe, rec = self.pipeline, self.replay
         ts, F = np.asarray(rec.t, float), np.asarray(rec.forces, float)
         dt, speed = self.dt, float(self.opts.speed)
@@ -199,14 +216,20 @@ class ThirdHand:
         hands = [(h, stats[h.name], np.zeros(4)) for h in self.hand_arms]
         cycle = np.zeros(n_cyc)
         period = 1.0 / publish_hz
+        wall_dt = dt / speed if speed > 0 else dt
+        trace = CycleTrace(wall_dt, ["foot"] + [h.name for h in self.hand_arms] + ["viewer"],
+                           n=max(n_cyc, 1))
+        idle = IdleGC()
         last_pub = -math.inf
         samples, last_i, lag_max, k_done, engages, driving = 0, -1, 0.0, 0, 0, 0
         interrupted = False
-        perf, sleep = time.perf_counter, time.sleep
+        perf, ns = time.perf_counter, time.perf_counter_ns
+        rt = enter_realtime() if realtime else None
         wall0 = perf()
         try:
             for k in range(n_cyc):
                 c0 = perf()
+                trace.start(ns())
                 t = float(tk[k])
                 i = arrive[k]
                 if i >= 0:
@@ -221,35 +244,53 @@ class ThirdHand:
                 elif not o.reason:
                     driving += 1
                 c1 = perf()
+                trace.mark(0, ns())
                 foot.record(k, o.rcm_error, o.tip_error, o.q, c1 - c0)
                 poses = self.hands.poses(t - ts[0])
-                for h, st, zero in hands:
+                for j, (h, st, zero) in enumerate(hands):
                     a = perf()
                     q = h.step(poses.get(h.name, zero))
                     st.record(k, h.rcm_error, h.tip_error, q, perf() - a)
+                    trace.mark(j + 1, ns())
                 if publish is not None:
                     now = perf()
                     if now - last_pub >= period:
                         publish(self.viewer_state(last_i))
                         last_pub = now
+                        if check is not None:
+                            check(now)
+                trace.mark(len(hands) + 1, ns())
+                trace.end()
                 end = perf()
                 cycle[k] = end - c0
                 k_done = k + 1
                 if speed > 0.0:
-                    due = wall0 + (k + 1) * dt / speed
-                    ahead = due - end
-                    if ahead > slack:
-                        sleep(ahead)
+                    due = wall0 + (k + 1) * wall_dt
+                    ahead = due - perf()
+                    if ahead > 0.0:
+                        idle.collect(ahead)
+                        sleep_until(due, spin, perf, yield_gil=False)
                     elif -ahead > lag_max:
                         lag_max = -ahead
+                else:
+                    idle.collect(1.0)
         except KeyboardInterrupt:
             interrupted = True
+        finally:
+            if rt is not None:
+                leave_realtime(rt)
         wall = perf() - wall0
         if publish is not None and k_done:
             publish(self.viewer_state(last_i))         # the final state, whatever the rate
         self.final_t = float(tk[k_done - 1]) if k_done else float(ts[0])
         self.engages, self.driving_s = int(engages), driving * dt
-        return self.report(stats, cycle[:k_done], samples, k_done, wall, lag_max, interrupted)
+        rep = self.report(stats, cycle[:k_done], samples, k_done, wall, lag_max, interrupted)
+        rep["deadlines"] = trace.report()
+        rep["deadlines"]["paced"] = speed > 0.0
+        rep["deadlines"]["idle_gc_collections"] = idle.collections
+        rep["realtime"] = ({k: v for k, v in rt.items() if not k.startswith("_")}
+                           if rt is not None else None)
+        return rep
 
     # ------------------------------------------------------------------ report
     def report(self, stats, cycle, samples, cycles, wall, lag_max, interrupted) -> dict:

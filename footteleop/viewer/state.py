@@ -18,6 +18,8 @@ class ViewerState:
         tip_actual: its actual tip (forward kinematics), (3,) m.
         modes: (4,) bool per foot DOF (x, y, phi, theta): True = isometric (rate control),
             False = elastic (position control).
+        saturated: (4,) bool per foot DOF: True while that DOF's command is at a limit
+            (the pipeline's ``saturated`` flag where it reports one; else all False).
         clutch: True while the clutch is held (the arm is decoupled from the foot).
         t: time stamp of the sample, s (informative).
     """
@@ -27,6 +29,7 @@ class ViewerState:
     tip_commanded: np.ndarray | None = None
     tip_actual: np.ndarray | None = None
     modes: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))
     clutch: bool = False
     t: float = 0.0
 
@@ -42,6 +45,7 @@ class ViewerState:
             tip_commanded=c(self.tip_commanded),
             tip_actual=c(self.tip_actual),
             modes=c(self.modes, bool),
+            saturated=c(self.saturated, bool),
             clutch=bool(self.clutch),
             t=float(self.t),
         )

@@ -1,0 +1,146 @@
+"""The loop -> viewer-process channel: one ViewerState in shared memory behind a seqlock.
+
+Layout of the block (``multiprocessing.shared_memory``, 8-byte words, then a message area)::
+
+    int64  header[8]  seq | heartbeat | stop | ready | drawn | errors | published | viewer_pid
+    float  info[8]    last_drawn_t | camera position (3) | camera target (3) | fov_deg
+    float  data[n]    t | clutch | has_cmd | has_act | pedal (4) | tip_cmd (3) | tip_act (3)
+                      | modes (4) | saturated (4) | q of each arm (nq each, in ``arms`` order)
+    uint8  msg[256]   the viewer's last error text (UTF-8, NUL padded)
+
+Seqlock (the writer never waits, the reader retries)::
+
+    writer (control loop):   seq += 1 (odd)  ->  data[:] = state  ->  seq += 1 (even)
+    reader (viewer process): s1 = seq; s1 odd -> retry; copy = data; s2 = seq; s1 != s2 -> retry
+
+Only the loop writes ``seq``, ``stop``, ``published`` and ``data``; only the viewer writes
+``heartbeat``, ``ready``, ``drawn``, ``errors``, ``info`` and ``msg``: every word has one writer,
+so no lock exists that the loop could wait on. Each word is an aligned 8-byte store (atomic on
+x86-64 and aarch64); on x86-64 stores are not reordered with stores nor loads with loads (TSO),
+which is what the seqlock needs. The ``heartbeat`` counter, bumped by the viewer process on every
+pass of its loop, lets the control loop notice a dead or stuck viewer without blocking.
+"""
+
+from __future__ import annotations
+
+from multiprocessing import shared_memory
+
+import numpy as np
+
+H_SEQ, H_BEAT, H_STOP, H_READY, H_DRAWN, H_ERRORS, H_PUBLISHED, H_PID = range(8)
+N_HEADER, N_INFO, N_MSG = 8, 8, 256
+#: data words before the joint positions
+D_T, D_CLUTCH, D_HAS_CMD, D_HAS_ACT = 0, 1, 2, 3
+D_PEDAL, D_CMD, D_ACT, D_MODES, D_SAT, D_Q = 4, 8, 11, 14, 18, 22
+
+
+class SharedState:
+    """The shared block for arms ``arms`` [(name, nq), ...]; ``create=True`` makes it (the
+    loop's side), else attaches to ``name`` (the viewer's side)."""
+
+    def __init__(self, arms, name: str | None = None, create: bool = True):
+        self.arms = [(str(a), int(n)) for a, n in arms]
+        self.n_data = D_Q + sum(n for _, n in self.arms)
+        size = 8 * (N_HEADER + N_INFO + self.n_data) + N_MSG
+        self.shm = shared_memory.SharedMemory(name=name, create=create, size=size if create else 0)
+        self.name = self.shm.name
+        self.owner = create
+        buf = self.shm.buf
+        self.header = np.ndarray((N_HEADER,), np.int64, buf, 0)
+        self.info = np.ndarray((N_INFO,), np.float64, buf, 8 * N_HEADER)
+        self.data = np.ndarray((self.n_data,), np.float64, buf, 8 * (N_HEADER + N_INFO))
+        self.msg = np.ndarray((N_MSG,), np.uint8, buf, 8 * (N_HEADER + N_INFO + self.n_data))
+        self._q = {}
+        k = D_Q
+        for a, n in self.arms:
+            self._q[a] = self.data[k:k + n]
+            k += n
+        if create:
+            self.header[:] = 0
+            self.info[:] = np.nan
+            self.data[:] = 0.0
+            self.msg[:] = 0
+
+    # ------------------------------------------------------------------ writer (the loop)
+    def write(self, state) -> None:
+        """Publish a ViewerState: O(size), no allocation beyond numpy's scalar handling, no
+        system call, never waits. Arms the block does not know are ignored."""
+        h, d = self.header, self.data
+        h[H_SEQ] += 1                                   # odd: a write is under way
+        d[D_T] = state.t
+        d[D_CLUTCH] = 1.0 if state.clutch else 0.0
+        d[D_PEDAL:D_PEDAL + 4] = state.pedal
+        if state.tip_commanded is None:
+            d[D_HAS_CMD] = 0.0
+        else:
+            d[D_HAS_CMD] = 1.0
+            d[D_CMD:D_CMD + 3] = state.tip_commanded
+        if state.tip_actual is None:
+            d[D_HAS_ACT] = 0.0
+        else:
+            d[D_HAS_ACT] = 1.0
+            d[D_ACT:D_ACT + 3] = state.tip_actual
+        d[D_MODES:D_MODES + 4] = state.modes
+        sat = getattr(state, "saturated", None)
+        d[D_SAT:D_SAT + 4] = 0.0 if sat is None else sat
+        for name, q in state.q.items():
+            view = self._q.get(name)
+            if view is not None:
+                view[:] = q
+        h[H_SEQ] += 1                                   # even: consistent again
+        h[H_PUBLISHED] += 1
+
+    # ------------------------------------------------------------------ reader (the viewer)
+    def read(self, out: np.ndarray | None = None, tries: int = 1000):
+        """A consistent copy of ``data`` (or None if the writer was mid-write ``tries`` times)
+        and its sequence number."""
+        h, d = self.header, self.data
+        out = np.empty_like(d) if out is None else out
+        for _ in range(tries):
+            s1 = int(h[H_SEQ])
+            if s1 & 1:
+                continue
+            out[:] = d
+            if int(h[H_SEQ]) == s1:
+                return out, s1
+        return None, -1
+
+    def state(self, data: np.ndarray):
+        """The ViewerState held in a ``data`` copy."""
+        from .state import ViewerState
+
+        q, k = {}, D_Q
+        for a, n in self.arms:
+            q[a] = data[k:k + n].copy()
+            k += n
+        return ViewerState(
+            q=q, pedal=data[D_PEDAL:D_PEDAL + 4].copy(),
+            tip_commanded=data[D_CMD:D_CMD + 3].copy() if data[D_HAS_CMD] else None,
+            tip_actual=data[D_ACT:D_ACT + 3].copy() if data[D_HAS_ACT] else None,
+            modes=data[D_MODES:D_MODES + 4] > 0.5, saturated=data[D_SAT:D_SAT + 4] > 0.5,
+            clutch=bool(data[D_CLUTCH]), t=float(data[D_T]))
+
+    # ------------------------------------------------------------------ message area
+    def set_message(self, text: str) -> None:
+        b = text.encode("utf-8", "replace")[: N_MSG - 1]
+        self.msg[:] = 0
+        self.msg[: len(b)] = np.frombuffer(b, np.uint8)
+
+    def message(self) -> str:
+        raw = bytes(self.msg)
+        return raw.split(b"\0", 1)[0].decode("utf-8", "replace")
+
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        # drop the numpy views first: SharedMemory.close refuses while buffers are exported
+        self.header = self.info = self.data = self.msg = None
+        self._q = {}
+        try:
+            self.shm.close()
+        except BufferError:
+            return
+        if self.owner:
+            try:
+                self.shm.unlink()
+            except FileNotFoundError:
+                pass
