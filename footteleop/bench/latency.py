@@ -7,9 +7,17 @@ Rows (each a Summary of perf_counter_ns samples, or ``{"error": ...}`` if a stag
 - ``cycle_us`` (1 kHz paced) and ``cycle_unpaced_us``: sample in -> joint command out through
   ``footteleop.teleop.Pipeline.step``.
 - ``scene_cycle_us``: the three arms in one cycle.
+- ``viewer_scene_cycle_us``: the three arms with the viewer process on, paced, with deadline
+  misses and the worst cycle's stages (bench/viewer_row.py).
 - ``ik_us`` / ``peer_pink_us``: one IK step, ours and Pink's (daqp), same targets, same limits.
-- ``step_delay_ms`` / ``rest_jitter``: ours vs the paper's moving average of 9 at 50 Hz.
+- ``onset_ms`` / ``added_delay_ms`` / ``rest_jitter`` / ``tracking``: ours vs the paper's
+  moving average of 9 at 50 Hz (bench/step.py).
 - ``hil_udp_us``: emulator send -> joint command over loopback UDP at 1 kHz.
+
+The paced rows (``cycle_us``, ``scene_cycle_us``, ``viewer_scene_cycle_us``) run as a
+deadline-keeping loop (footteleop.teleop.realtime: gc frozen, pinned CPU, SCHED_FIFO where the
+OS allows; the row's ``realtime`` says what was granted); ``cycle_no_rt_us`` is the same loop
+without it, for the A/B.
 """
 
 from __future__ import annotations
@@ -25,13 +33,15 @@ from .inputs import DT, _keep_engaged, forces_at, make_pipeline
 from .models import BenchArm, bench_arm
 from ..input.pacing import RateLimiter
 from .stats import summarize
-from .step import STEP_AXES, bench_step_delay
+from .step import SINE_HZ, STEP_AXES, bench_step_delay
+from .viewer_row import bench_viewer_scene
 
 #: Sample counts: (full, quick). The issue asks >= 60,000 paced cycles.
 COUNTS = {
     "floor": (60_000, 2_000),
     "cycle": (60_000, 1_000),
     "scene": (20_000, 500),
+    "viewer": (60_000, 1_000),
     "ik": (20_000, 500),
     "udp": (20_000, 500),
 }
@@ -150,7 +160,33 @@ def _closed_loop(step, arm: BenchArm, targets) -> dict:
             "within_limits": inside}
 
 
-def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4) -> dict:
+def _misses(busy_ns: np.ndarray, late_ns: np.ndarray | None) -> dict:
+    """Deadline misses of a paced row: busy > period, or woke more than a period late."""
+    P = int(DT * 1e9)
+    miss = busy_ns > P
+    if late_ns is not None:
+        miss |= np.abs(late_ns) > P
+    return {"deadline_misses": int(miss.sum()), "deadline_miss_fraction": float(miss.mean())}
+
+
+def _rt(realtime: bool):
+    from footteleop.teleop.realtime import enter_realtime
+
+    return enter_realtime() if realtime else None
+
+
+def _rt_done(rt) -> dict | None:
+    from footteleop.teleop.realtime import leave_realtime
+
+    if rt is None:
+        return None
+    out = {k: v for k, v in rt.items() if not k.startswith("_")}
+    leave_realtime(rt)
+    return out
+
+
+def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4,
+                realtime: bool = False) -> dict:
     """One Pipeline.step per cycle with a fresh sample every cycle (1 kHz input, the heavier
     case: the per-sample stages run every cycle), forces from subject01 resampled to 1 kHz.
 
@@ -167,30 +203,40 @@ def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4) -> d
     # the bench loop is alone in its process: spin without yielding (as the bench always did)
     rate = RateLimiter(1.0 / DT, spin=spin, yield_gil=False) if paced else None
     driving = 0
-    for k in range(n + warmup):
-        if rate is not None:
-            deadline = rate.sleep()
-            woke = clock()
-        t0 = clock()
-        o = pipe.step(F[k], k * DT)
-        t1 = clock()
-        _keep_engaged(pipe, o)
-        i = k - warmup
-        if i >= 0:
-            samples[i] = t1 - t0
-            driving += o.reason == ""
+    from footteleop.teleop.realtime import IdleGC
+
+    idle = IdleGC()
+    rt = _rt(realtime)
+    try:
+        for k in range(n + warmup):
             if rate is not None:
-                late[i] = woke - int(deadline * 1e9)
+                if realtime:
+                    idle.collect(rate.next_deadline - time.perf_counter())
+                deadline = rate.sleep()
+                woke = clock()
+            t0 = clock()
+            o = pipe.step(F[k], k * DT)
+            t1 = clock()
+            _keep_engaged(pipe, o)
+            i = k - warmup
+            if i >= 0:
+                samples[i] = t1 - t0
+                driving += o.reason == ""
+                if rate is not None:
+                    late[i] = woke - int(deadline * 1e9)
+    finally:
+        granted = _rt_done(rt)
     row = {**summarize(samples).as_dict(), "input": label, "sample_rate_hz": 1.0 / DT,
            "paced_hz": 1.0 / DT if paced else None, "driving_fraction": driving / n,
-           "joint_limit_violations": int(pipe.joint_limit_violations)}
+           "joint_limit_violations": int(pipe.joint_limit_violations), "realtime": granted}
     if rate is not None:
         row["wake_late_us"] = summarize(late).as_dict()
         row["overruns"] = rate.overruns
+        row.update(_misses(samples, late))
     return row
 
 
-def bench_scene(n: int, paced: bool = True, warmup: int = 500) -> dict:
+def bench_scene(n: int, paced: bool = True, warmup: int = 500, realtime: bool = True) -> dict:
     """The three arms in one 1 kHz cycle: the foot Pipeline.step (fresh sample every cycle, as
     ``bench_cycle``) + both hand arms (footteleop.demo.HandArm: Smoother + RcmIK each) on the
     scripted suturing pattern (footteleop.hands.ScriptedHands), timed as one cycle."""
@@ -204,23 +250,35 @@ def bench_scene(n: int, paced: bool = True, warmup: int = 500) -> dict:
     zero = np.zeros(4)
     samples = np.empty(n, dtype=np.int64)
     clock = time.perf_counter_ns
-    rate = RateLimiter(1.0 / DT, yield_gil=False) if paced else None
-    for k in range(n + warmup):
-        if rate is not None:
-            rate.sleep()
-        t = k * DT
-        t0 = clock()
-        o = pipe.step(F[k], t)
-        poses = hands.poses(t)
-        for h in arms:
-            h.step(poses.get(h.name, zero))
-        t1 = clock()
-        _keep_engaged(pipe, o)
-        if k >= warmup:
-            samples[k - warmup] = t1 - t0
-    return {**summarize(samples).as_dict(), "arms": [pipe.arm.name] + [h.name for h in arms],
-            "input": label, "hands": "ScriptedHands (suturing pattern)",
-            "paced_hz": 1.0 / DT if paced else None}
+    rate = RateLimiter(1.0 / DT, spin=3e-4, yield_gil=False) if paced else None
+    from footteleop.teleop.realtime import IdleGC
+
+    idle = IdleGC()
+    rt = _rt(realtime)
+    try:
+        for k in range(n + warmup):
+            if rate is not None:
+                idle.collect(rate.next_deadline - time.perf_counter())
+                rate.sleep()
+            t = k * DT
+            t0 = clock()
+            o = pipe.step(F[k], t)
+            poses = hands.poses(t)
+            for h in arms:
+                h.step(poses.get(h.name, zero))
+            t1 = clock()
+            _keep_engaged(pipe, o)
+            if k >= warmup:
+                samples[k - warmup] = t1 - t0
+    finally:
+        granted = _rt_done(rt)
+    row = {**summarize(samples).as_dict(), "arms": [pipe.arm.name] + [h.name for h in arms],
+           "input": label, "hands": "ScriptedHands (suturing pattern)",
+           "paced_hz": 1.0 / DT if paced else None, "realtime": granted}
+    if rate is not None:
+        row["overruns"] = rate.overruns
+        row.update(_misses(samples, None))
+    return row
 
 
 # --------------------------------------------------------------------------- the run
@@ -239,23 +297,29 @@ def run_latency(quick: bool = False, progress=None) -> dict:
     rows: dict[str, dict] = {}
     say("floor_us")
     rows["floor_us"] = _row(bench_floor, n_of("floor", quick))
-    say("cycle_us (1 kHz paced)")
-    rows["cycle_us"] = _row(bench_cycle, n_of("cycle", quick), True)
+    say("cycle_us (1 kHz paced, realtime)")
+    rows["cycle_us"] = _row(bench_cycle, n_of("cycle", quick), True, 500, 5e-4, True)
+    say("cycle_no_rt_us (1 kHz paced, no realtime setup)")
+    rows["cycle_no_rt_us"] = _row(bench_cycle, n_of("cycle", quick), True)
     say("cycle_spin_us (1 kHz paced, busy-waiting)")
     rows["cycle_spin_us"] = _row(bench_cycle, n_of("cycle", quick), True, 500, 2 * DT)
     say("cycle_unpaced_us")
     rows["cycle_unpaced_us"] = _row(bench_cycle, n_of("cycle", quick), False)
     say("scene_cycle_us")
     rows["scene_cycle_us"] = _row(bench_scene, n_of("scene", quick))
+    say("viewer_scene_cycle_us (viewer process on, three arms, paced)")
+    rows["viewer_scene_cycle_us"] = _row(bench_viewer_scene, n_of("viewer", quick))
     say("ik_us / peer_pink_us")
     pair = _row(bench_ik_pair, n_of("ik", quick))
     rows.update(pair if "ik_us" in pair else {"ik_us": pair, "peer_pink_us": pair})
-    say("step_delay_ms / rest_jitter")
-    delay = _row(bench_step_delay, 1 if quick else 5, ("x",) if quick else tuple(STEP_AXES))
-    if "step_delay_ms" in delay:
+    say("onset_ms / added_delay_ms / rest_jitter / tracking")
+    keys = ("onset_ms", "added_delay_ms", "rest_jitter", "tracking")
+    delay = _row(bench_step_delay, 1 if quick else 5, ("x",) if quick else tuple(STEP_AXES),
+                 SINE_HZ, 1 if quick else 3, 1.0 if quick else 2.0)
+    if "onset_ms" in delay:
         rows.update(delay)
     else:
-        rows["step_delay_ms"] = rows["rest_jitter"] = delay
+        rows.update({k: delay for k in keys})
     say("hil_udp_us")
     rows["hil_udp_us"] = _row(bench_udp, n_of("udp", quick))
     return rows

@@ -1,4 +1,4 @@
-"""Summaries of latency samples: median, p99 and max (and the count).
+"""Summaries of latency samples: median, p99, p99.9 and max (and the count).
 
 Samples are durations in integer nanoseconds from ``time.perf_counter_ns``; summaries are in
 microseconds (or any unit via ``scale``). p99 is numpy's linear-interpolated 99th percentile.
@@ -21,6 +21,7 @@ class Summary:
     max: float
     n: int
     unit: str = "us"
+    p999: float | None = None
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -40,4 +41,5 @@ def summarize(samples_ns, scale: float = 1e-3, unit: str = "us") -> Summary:
         max=float(x.max()),
         n=int(x.size),
         unit=unit,
+        p999=float(np.percentile(x, 99.9)),
     )

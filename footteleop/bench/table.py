@@ -59,8 +59,11 @@ def markdown(header: list[str], body: list[list[str]]) -> list[str]:
             *("| " + " | ".join(esc(c) for c in r) + " |" for r in body)]
 
 
-LATENCY_ORDER = ["floor_us", "cycle_us", "cycle_spin_us", "cycle_unpaced_us", "scene_cycle_us", "ik_us",
-                 "peer_pink_us", "step_delay_ms", "rest_jitter", "hil_udp_us"]
+LATENCY_ORDER = ["floor_us", "cycle_us", "cycle_no_rt_us", "cycle_spin_us", "cycle_unpaced_us",
+                 "scene_cycle_us", "viewer_scene_cycle_us", "ik_us", "peer_pink_us", "onset_ms",
+                 "added_delay_ms", "rest_jitter", "tracking", "hil_udp_us"]
+#: rows given as ours vs paper
+PAIR_ROWS = ("onset_ms", "added_delay_ms", "rest_jitter", "step_delay_ms")
 
 
 def _pair_cells(name: str, row: dict, unit: str) -> list[str]:
@@ -70,6 +73,14 @@ def _pair_cells(name: str, row: dict, unit: str) -> list[str]:
         note = (f"tool tip; at the command law output: ours {fmt(row.get('command_ours'), 0)}, paper "
                 f"{fmt(row.get('command_paper'), 0)}; after Ruckig: ours {fmt(row.get('smoothed_ours'), 0)},"
                 f" paper {fmt(row.get('smoothed_paper'), 0)}")
+    elif name == "onset_ms":
+        note = (f"step arrival -> tip moved {fmt(row.get('threshold_um'), 0)} um; time-optimal "
+                f"under the Ruckig limits: {fmt(row.get('optimal'), 0)}")
+    elif name == "added_delay_ms":
+        note = (f"t50 minus the time-optimal t50 (offline Ruckig, same limits and start): "
+                f"t50 ours {fmt(row.get('t50_ours'), 0)}, paper {fmt(row.get('t50_paper'), 0)}, "
+                f"optimal {fmt(row.get('t50_optimal_ours'), 0)}; command law output t50: ours "
+                f"{fmt(row.get('command_ours'), 0)}, paper {fmt(row.get('command_paper'), 0)}")
     else:
         note = (f"tip held still at the step target; at home (zero band): ours "
                 f"{fmt(row.get('at_home_ours'), 2)}, paper {fmt(row.get('at_home_paper'), 2)}")
@@ -79,8 +90,23 @@ def _pair_cells(name: str, row: dict, unit: str) -> list[str]:
 
 #: The goals judged on each latency row (goals.latency_goals names).
 ROW_GOALS = {"cycle_us": ("cycle_p99", "cycle_p50_floor"), "scene_cycle_us": ("scene_p99",),
-             "ik_us": ("ik_vs_pink",), "step_delay_ms": ("step_delay", "step_delay_paper"),
+             "viewer_scene_cycle_us": ("viewer_misses", "viewer_p999"),
+             "ik_us": ("ik_vs_pink",), "onset_ms": ("onset",),
+             "added_delay_ms": ("added_delay", "added_delay_paper"),
              "rest_jitter": ("rest_jitter",), "hil_udp_us": ("udp_p99",)}
+
+
+def tracking_cells(row: dict) -> list[str]:
+    """One cell line of the sine-tracking row: gain / lag per frequency, ours and paper."""
+    if "na" in row or "error" in row:
+        return row_cells("tracking", row)
+
+    def side(name):
+        r = row.get(name, {})
+        return ", ".join(f"{f} Hz {fmt(v['gain'], 2)}/{fmt(v['lag_ms'], 0)} ms" for f, v in r.items())
+    return ["tracking", f"ours {side('ours')}", f"paper {side('paper')}", "", "",
+            f"tip gain/lag vs a foot sine ({fmt(row.get('static_tip_amplitude_um'), 0)} um at the "
+            "tip, inside the Ruckig limits)"]
 
 
 def latency_lines(result: dict) -> list[str]:
@@ -91,10 +117,16 @@ def latency_lines(result: dict) -> list[str]:
         if name not in rows:
             continue
         row = rows[name]
-        if name in ("step_delay_ms", "rest_jitter"):
-            cells = _pair_cells(name, row, row.get("unit", "ms" if name == "step_delay_ms" else ""))
+        if name in PAIR_ROWS:
+            cells = _pair_cells(name, row, row.get("unit", "ms" if name != "rest_jitter" else ""))
+        elif name == "tracking":
+            cells = tracking_cells(row)
         else:
             cells = row_cells(name, row)
+            if "deadline_miss_fraction" in row:
+                cells[5] = (f"p99.9 {fmt(row.get('p999'))}; deadline misses "
+                            f"{row['deadline_misses']:,} ({fmt(100 * row['deadline_miss_fraction'], 3)} %)"
+                            + (f"; {row['realtime']['scheduler']}" if row.get("realtime") else ""))
         judged = [goals[g] for g in ROW_GOALS.get(name, ()) if g in goals]
         cells.insert(5, ", ".join(verdict(g["met"]) for g in judged))
         body.append(cells)
@@ -161,7 +193,9 @@ LATENCY_MD = [  # (row, label, goal names)
     ("cycle_spin_us", "the same, paced by busy-waiting the whole period (a loop that owns its core)", ()),
     ("cycle_unpaced_us", "the same, unpaced", ()),
     ("floor_us", "its floor: FK + frame Jacobian + one Ruckig update", ()),
+    ("cycle_no_rt_us", "the same, without the realtime setup (gc, CPU pin, SCHED_FIFO)", ()),
     ("scene_cycle_us", "three arms in one cycle, 1 kHz paced", ("scene_p99",)),
+    ("viewer_scene_cycle_us", "three arms, 1 kHz paced, viewer process on", ("viewer_misses", "viewer_p999")),
     ("ik_us", "our RCM IK step", ("ik_vs_pink",)),
     ("peer_pink_us", "Pink + daqp, same targets and limits", ()),
     ("hil_udp_us", "emulator send -> joint command, loopback UDP at 1 kHz", ("udp_p99",)),
@@ -192,23 +226,44 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
         r = rows.get(name, {})
         text, met = judged(gnames)
         if "median" in r:
-            out.append(f"| {label} (`{name}`) | {_us(r['median'])} | {_us(r['p99'])} | {_us(r['max'])} "
+            extra = ""
+            if r.get("p999") is not None:
+                extra = f"; p99.9 {_us(r['p999'])}"
+            if r.get("deadline_miss_fraction") is not None:
+                extra += (f"; deadline misses {r['deadline_misses']:,} of {r['n']:,}"
+                          f" ({100 * r['deadline_miss_fraction']:.2g} %)")
+            out.append(f"| {label} (`{name}`) | {_us(r['median'])} | {_us(r['p99'])}{extra} | {_us(r['max'])} "
                        f"| {text} | {met} |")
         else:
             out.append(f"| {label} (`{name}`) | {r.get('error', r.get('na', 'not run'))} | | | {text} | {met} |")
-    sd, rj = rows.get("step_delay_ms", {}), rows.get("rest_jitter", {})
-    if "ours" in sd and "ours" in rj:
-        t1, m1 = judged(("step_delay", "step_delay_paper"))
+    on, ad, rj = (rows.get(k, {}) for k in ("onset_ms", "added_delay_ms", "rest_jitter"))
+    if "ours" in on and "ours" in ad and "ours" in rj:
+        t0, m0 = judged(("onset",))
+        t1, m1 = judged(("added_delay", "added_delay_paper"))
         t2, m2 = judged(("rest_jitter",))
-        out += ["", f"| foot-force step, 50 Hz samples, noise {sd.get('noise_sd_N', 0):g} N | ours "
-                f"({sd['filters']['ours']}) | paper's (moving average of 9) | goal | |",
-                "|---|---|---|---|---|",
-                f"| tool tip reaches 50 % of its move (`step_delay_ms`) | {sd['ours']:.0f} ms | "
-                f"{sd['paper']:.0f} ms | {t1} | {m1} |",
-                f"| ... the command law's output (before Ruckig) | {sd['command_ours']:.0f} ms | "
-                f"{sd['command_paper']:.0f} ms | | |",
-                f"| tip jitter, foot still (`rest_jitter`, RMS) | {rj['ours']:.1f} um | "
-                f"{rj['paper']:.1f} um | {t2} | {m2} |"]
+        f = lambda v, d=0: "-" if v is None or v != v else f"{v:.{d}f}"  # noqa: E731
+        out += ["", f"| foot-force step, 50 Hz samples, noise {ad.get('noise_sd_N', 0):g} N | ours "
+                f"({ad['filters']['ours']}) | paper's (moving average of 9) | time-optimal (Ruckig limits) | goal | |",
+                "|---|---|---|---|---|---|",
+                f"| tip moved 50 um (`onset_ms`) | {f(on['ours'])} ms | {f(on['paper'])} ms | "
+                f"{f(on.get('optimal'))} ms | {t0} | {m0} |",
+                f"| tip at 50 % of its move, minus the time-optimal (`added_delay_ms`) | {f(ad['ours'])} ms | "
+                f"{f(ad['paper'])} ms | 0 | {t1} | {m1} |",
+                f"| ... tip at 50 % of its move (t50) | {f(ad.get('t50_ours'))} ms | {f(ad.get('t50_paper'))} ms | "
+                f"{f(ad.get('t50_optimal_ours'))} ms | | |",
+                f"| ... the command law's output at 50 % (before Ruckig) | {f(ad.get('command_ours'))} ms | "
+                f"{f(ad.get('command_paper'))} ms | | | |",
+                f"| tip jitter, foot still (`rest_jitter`, RMS) | {f(rj['ours'], 1)} um | "
+                f"{f(rj['paper'], 1)} um | | {t2} | {m2} |"]
+        tr = rows.get("tracking", {})
+        if "ours" in tr and "paper" in tr:
+            for fr in tr["ours"]:
+                o, p = tr["ours"][fr], tr["paper"].get(fr, {})
+                out.append(f"| foot sine {fr} Hz (`tracking`): tip gain / lag; command law's | "
+                           f"{o['gain']:.2f} / {o['lag_ms']:.0f} ms; {o['command_gain']:.2f} / "
+                           f"{o['command_lag_ms']:.0f} ms | {p.get('gain', float('nan')):.2f} / "
+                           f"{p.get('lag_ms', float('nan')):.0f} ms; {p.get('command_gain', float('nan')):.2f} / "
+                           f"{p.get('command_lag_ms', float('nan')):.0f} ms | 1.00 / 0 ms | | |")
     d = acc.get("direction", {})
     paper = acc.get("paper", {})
     if "methods" in d:

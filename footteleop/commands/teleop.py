@@ -50,6 +50,9 @@ def configure(p) -> None:
     p.add_argument("--no-tare", action="store_true",
                    help="skip the tare at start (use the subject model's home)")
     p.add_argument("--no-keys", action="store_true", help="ignore the keyboard / stdin")
+    p.add_argument("--realtime", action="store_true",
+                   help="keep deadlines: gc frozen (collected in idle time), the loop pinned to "
+                        "a CPU, SCHED_FIFO where the OS allows it (reported when not)")
 
 
 def run(args) -> int:
@@ -70,7 +73,7 @@ def run(args) -> int:
     pipeline = Pipeline(model, device=device, sample_hz=rate)
     cfg = LiveConfig(watchdog_timeout=args.watchdog_ms * 1e-3,
                      auto_engage=None if args.auto_engage is None else args.auto_engage * 1e-3,
-                     tare=not args.no_tare)
+                     tare=not args.no_tare, realtime=args.realtime)
     if cfg.auto_engage is not None:
         print("teleop: WARNING --auto-engage is for unattended tests: the arm re-engages by "
               "itself after an input loss", file=sys.stderr)
@@ -80,7 +83,7 @@ def run(args) -> int:
         send_time = lambda t_device: epoch + t_device  # noqa: E731 - emulator clock0_us = 0
     viewer = server = None
     if not args.no_viewer:
-        viewer, server = _start_viewer(pipeline)
+        viewer, server = _start_viewer(pipeline, args.realtime)
     keys = None if args.no_keys else _start_keys()
     recorder = None
     # SIGTERM ends the loop like Ctrl-C (report written, recording closed)
@@ -116,7 +119,9 @@ def run(args) -> int:
     inp = report["input"]
     print(f"teleop: {report['loop']['ended']}: received {inp['received']}, rejected "
           f"{inp['rejected']}, lost {inp['lost']}, watchdog trips {report['watchdog_trips']}, "
-          f"latency p50 {_f(lat['p50'])} us p99 {_f(lat['p99'])} us", file=sys.stderr)
+          f"latency p50 {_f(lat['p50'])} us p99 {_f(lat['p99'])} us, "
+          f"deadline misses {report['deadlines']['deadline_misses']} of "
+          f"{report['deadlines']['cycles']}", file=sys.stderr)
     if args.report:
         path = Path(args.report)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -151,16 +156,24 @@ def _start_keys():
         return None
 
 
-def _start_viewer(pipeline):
-    """(ViewerThread, MeshcatServer) beside the loop, or (None, None) when unavailable."""
+def _start_viewer(pipeline, realtime: bool = False):
+    """(ViewerProcess, MeshcatServer) beside the loop, or (None, None) when unavailable. The
+    viewer draws in its own process from shared memory (footteleop.viewer.process); with
+    ``realtime`` it is kept off the loop's CPU."""
+    import os
+
     try:
-        from ..viewer import MeshcatServer, SceneViewer, ViewerThread
+        from ..viewer import MeshcatServer, ViewerProcess
     except ImportError:
         return None, None
+    server = None
     try:
         server = MeshcatServer().start()
-        sv = SceneViewer(pipeline.scene, server.visualizer())
-        thread = ViewerThread(sv, 30.0).start()
+        cpus = None
+        if realtime:
+            allowed = sorted(os.sched_getaffinity(0))
+            cpus = allowed[:-1] if len(allowed) > 1 else None
+        thread = ViewerProcess.for_scene(pipeline.scene, server.zmq_url, 30.0, cpus=cpus).start()
     except Exception as exc:    # noqa: BLE001 - the viewer is optional; the loop is not
         print(f"teleop: viewer unavailable ({type(exc).__name__}: {exc}); continuing without",
               file=sys.stderr)

@@ -12,7 +12,7 @@ One iteration (docs/live.md)::
 
 The loop is **sample-driven**: a sample is stepped the moment it is received (latency = the
 pipeline's compute only), and a filler cycle runs when no sample arrived ``1.5 / rate_hz`` s after
-the last step (then every ``1 / rate_hz`` s). With a 1 kHz device this is one cycle per sample;
+the start of the last step (then every ``1 / rate_hz`` s, on that grid). With a 1 kHz device this is one cycle per sample;
 with a 50 Hz replay the control still runs at 1 kHz between samples. When samples are already
 waiting behind the one just read (the host fell behind: a pipeline step costs ~0.3-0.7 ms here),
 the newest wins: the older ones are recorded and feed the watchdog and the tare but are not
@@ -41,6 +41,9 @@ import numpy as np
 
 from .ring import Ring, _pct_us
 
+#: s of polling before a deadline with ``realtime`` (see LiveLoop._read)
+SPIN = 3e-4
+
 
 @dataclass
 class LiveConfig:
@@ -56,6 +59,8 @@ class LiveConfig:
     max_lag: float = 0.020
     max_coalesce: int = 64
     viewer_hz: float = 30.0
+    #: gc frozen + collected in idle time, CPU pin, SCHED_FIFO where allowed (teleop/realtime.py)
+    realtime: bool = False
 
 
 def _stderr(msg: str) -> None:
@@ -124,6 +129,14 @@ class LiveLoop:
         #: the joint command out (rad), see _command
         self.q_cmd: np.ndarray | None = None
         self.t0 = time.perf_counter()
+        from .deadlines import CycleTrace
+        from .realtime import IdleGC
+
+        #: deadline accounting: start = sample arrival (t_host) or the filler's start
+        self.trace = CycleTrace(self.period, ("pipeline", "command"))
+        self._idle = IdleGC()
+        self.realtime_granted = None
+        self.viewer_notices: list[str] = []
         if self.config.tare:
             self.request_tare()
 
@@ -152,6 +165,12 @@ class LiveLoop:
         last_step = t0
         after_sample = True
         self.ended = "stopped"
+        rt = None
+        if self.config.realtime:
+            from .realtime import enter_realtime
+
+            rt = enter_realtime()
+            self.realtime_granted = {k: v for k, v in rt.items() if not k.startswith("_")}
         try:
             while not self._stop.is_set():
                 now = time.perf_counter()
@@ -159,7 +178,9 @@ class LiveLoop:
                     self.ended = "duration"
                     break
                 deadline = last_step + (1.5 if after_sample else 1.0) * self.period
-                s = src.read(timeout=max(0.0, min(deadline, end) - now))
+                if rt is not None:
+                    self._idle.collect(deadline - now)
+                s = self._read(src, min(deadline, end), now)
                 if s is not None:
                     # latest value wins: samples already waiting behind this one (the host fell
                     # behind) are recorded and fed to the watchdog, only the newest is stepped
@@ -192,7 +213,24 @@ class LiveLoop:
             self.ended = "interrupted"
         finally:
             self.duration = time.perf_counter() - t0
+            if rt is not None:
+                from .realtime import leave_realtime
+
+                leave_realtime(rt)
         return self.report()
+
+    def _read(self, src, until: float, now: float):
+        """The next sample by ``until`` (perf_counter s), or None. With ``realtime`` the wait is
+        a coarse blocking read up to ``SPIN`` s before ``until`` and then polling reads, so a
+        filler cycle starts on time (a blocking read's wake-up is late by 0.1-1 ms here)."""
+        timeout = max(0.0, until - now)
+        if not self.config.realtime or timeout <= SPIN:
+            return src.read(timeout=timeout)
+        s = src.read(timeout=timeout - SPIN)
+        perf = time.perf_counter
+        while s is None and perf() < until:
+            s = src.read(timeout=0.0)
+        return s
 
     def _t(self, now: float) -> float:
         t = now - self.t0
@@ -202,9 +240,15 @@ class LiveLoop:
         return t
 
     def _step(self, forces, sample) -> float:
-        out = self.pipeline.step(forces, self._t(time.perf_counter()))
+        t_start = time.perf_counter()
+        tr = self.trace
+        tr.start(int((t_start if sample is None else min(sample.t_host, t_start)) * 1e9))
+        out = self.pipeline.step(forces, self._t(t_start))
+        tr.mark(0, time.perf_counter_ns())
         self._command(out.q)
         t_out = time.perf_counter()          # the joint command is out
+        tr.mark(1, int(t_out * 1e9))
+        tr.end()
         self.out = out
         self.cycles += 1
         if sample is None:
@@ -216,7 +260,7 @@ class LiveLoop:
                 self.e2e.push(t_out - self.send_time(sample.t_device))
         if self.on_cycle is not None:
             self.on_cycle(self, out, sample)
-        return t_out
+        return t_start                       # the next deadline counts from this start (a grid)
 
     def _on_sample(self, s, step: bool = True, t_feed: float | None = None) -> float:
         t_feed = s.t_host if t_feed is None else t_feed
@@ -346,6 +390,12 @@ class LiveLoop:
         if self.viewer is not None and now >= self._next_publish and self.out is not None:
             self._next_publish = now + 1.0 / self.config.viewer_hz
             self._publish()
+            check = getattr(self.viewer, "check", None)
+            if check is not None:
+                msg = check(now)              # non-blocking heartbeat look (ViewerProcess)
+                if msg is not None:
+                    self.viewer_notices.append(msg)
+                    self.alert(msg)
 
     def _key(self, ch: str) -> None:
         if ch in ("\n", "\r", "c", "C", " "):
@@ -372,8 +422,11 @@ class LiveLoop:
                     pedal = np.asarray(self.device.pose_from_forces(self._last_forces), float)
                 except Exception:   # noqa: BLE001 - a pose the device model refuses: show home
                     pass
+            sat = snap.get("saturated")
             self.viewer.publish(ViewerState(q=q, pedal=pedal, modes=snap["isometric"],
-                                            clutch=bool(snap["hold"]), t=snap["t"]))
+                                            clutch=bool(snap["hold"]), t=snap["t"],
+                                            saturated=np.zeros(4, bool) if sat is None
+                                            else np.asarray(sat, bool)))
         except Exception as exc:    # noqa: BLE001 - the viewer must never stop the loop
             self.alert(f"viewer off ({type(exc).__name__}: {exc})")
             self.viewer = None
@@ -405,5 +458,14 @@ class LiveLoop:
             "recording": ({"path": str(self.recorder.path), "samples": self.recorder.count}
                           if self.recorder is not None else None),
             "pipeline": pr,
+            "deadlines": self.trace.report(),
+            "realtime": self.realtime_granted,
+            "viewer": (self._viewer_status() if self.viewer is not None or self.viewer_notices
+                       else None),
         }
+
+    def _viewer_status(self) -> dict:
+        status = getattr(self.viewer, "status", None)
+        out = status() if status is not None else {}
+        return {**out, "notices": list(self.viewer_notices)}
 

@@ -1,0 +1,120 @@
+"""``viewer_scene_cycle_us``: the three arms at 1 kHz, paced, with the viewer process on.
+
+The loop of ``scene_cycle_us`` (foot Pipeline.step with a fresh sample every cycle + both hand
+arms on the scripted suturing pattern), plus a ViewerState published at 60 Hz into the viewer
+process's shared memory (footteleop.viewer.process: a real meshcat server and SceneViewer in
+another process) and its non-blocking health check. Set up as a deadline-keeping loop
+(footteleop.teleop.realtime: gc frozen and collected in the slack, pinned CPU, SCHED_FIFO where
+allowed); per-stage stamps and deadline misses by footteleop.teleop.deadlines.CycleTrace.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from ..input.pacing import RateLimiter
+from .inputs import DT, _keep_engaged, forces_at, make_pipeline
+from .stats import summarize
+
+
+def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
+                       realtime: bool = True, viewer: bool = True) -> dict:
+    from footteleop.demo.hand_arm import HandArm
+    from footteleop.hands import ScriptedHands
+    from footteleop.teleop.deadlines import CycleTrace
+    from footteleop.teleop.realtime import IdleGC, enter_realtime, leave_realtime
+    from footteleop.viewer import MeshcatServer, ViewerState
+    from footteleop.viewer.process import ViewerProcess
+
+    pipe, rec, label = make_pipeline(1.0 / DT)
+    hands = ScriptedHands()
+    arms = [HandArm(pipe.scene.arm(a), pipe.scene, DT) for a in hands.arms]
+    F = forces_at(rec, 1.0 / DT, n + warmup)
+    poses_of = pipe.device.pose_from_forces_batch(F)
+    zero = np.zeros(4)
+    foot = pipe.arm
+    fk = foot.model.createData()
+    server = vp = None
+    notices: list[str] = []
+    try:
+        if viewer:
+            server = MeshcatServer().start()
+            try:
+                allowed = sorted(__import__("os").sched_getaffinity(0))
+            except (AttributeError, OSError):
+                allowed = []
+            cpus = allowed[:-1] if realtime and len(allowed) > 1 else None
+            vp = ViewerProcess.for_scene(pipe.scene, server.zmq_url, rate_hz=30.0, cpus=cpus,
+                                         alert=notices.append).start()
+        trace = CycleTrace(DT, ["foot"] + [h.name for h in arms] + ["viewer"], n=n)
+        idle = IdleGC()
+        ns, perf = time.perf_counter_ns, time.perf_counter
+        pub_every = max(1, int(round(1.0 / (publish_hz * DT))))
+        rt = enter_realtime() if realtime else None
+        rate = RateLimiter(1.0 / DT, spin=3e-4, yield_gil=False)
+        samples = np.empty(n, dtype=np.int64)
+        try:
+            for k in range(n + warmup):
+                deadline = rate.next_deadline
+                slack = deadline - perf()
+                if slack > 0:
+                    idle.collect(slack)
+                rate.sleep()
+                timed = k >= warmup
+                t = k * DT
+                t0 = ns()
+                if timed:
+                    trace.start(t0)
+                o = pipe.step(F[k], t)
+                if timed:
+                    trace.mark(0, ns())
+                poses = hands.poses(t)
+                for j, h in enumerate(arms):
+                    h.step(poses.get(h.name, zero))
+                    if timed:
+                        trace.mark(j + 1, ns())
+                if vp is not None and k % pub_every == 0:
+                    _, tip_cmd = pipe.ik.ik.target(o.r)
+                    pin.framesForwardKinematics(foot.model, fk, o.q)
+                    q = {foot.name: o.q}
+                    for h in arms:
+                        q[h.name] = h.q
+                    vp.publish(ViewerState(q=q, pedal=poses_of[k], tip_commanded=tip_cmd,
+                                           tip_actual=fk.oMf[foot.tool_frame].translation,
+                                           modes=o.isometric, clutch=bool(o.hold), t=t,
+                                           saturated=getattr(o, "saturated", None)
+                                           if getattr(o, "saturated", None) is not None
+                                           else np.zeros(4, bool)))
+                    vp.check(perf())
+                t1 = ns()
+                if timed:
+                    trace.mark(len(arms) + 1, t1)
+                    trace.end()
+                    samples[k - warmup] = t1 - t0
+                _keep_engaged(pipe, o)
+        finally:
+            if rt is not None:
+                leave_realtime(rt)
+        d = trace.report()
+        row = {**summarize(samples).as_dict(),
+               "deadline_misses": d["deadline_misses"],
+               "deadline_miss_fraction": d["deadline_miss_fraction"],
+               "busy_misses": d["busy_misses"], "jitter_misses": d["jitter_misses"],
+               "start_jitter_us": d["start_jitter_us"], "worst_cycle": d.get("worst_cycle"),
+               "miss_definition": d["miss_definition"], "idle_gc_collections": idle.collections,
+               "overruns": rate.overruns,
+               "realtime": ({k: v for k, v in rt.items() if not k.startswith("_")}
+                            if rt is not None else None),
+               "arms": [pipe.arm.name] + [h.name for h in arms], "input": label,
+               "paced_hz": 1.0 / DT, "publish_hz": publish_hz}
+        if vp is not None:
+            row["viewer"] = {**vp.status(), "notices": notices}
+        return row
+    finally:
+        if vp is not None:
+            vp.stop()
+        if server is not None:
+            server.stop()
