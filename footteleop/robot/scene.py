@@ -1,7 +1,11 @@
 """Scene loader: arms (Pinocchio models in world coordinates), table, patient, pedal pose.
 
-Each arm is example-robot-data's Franka Panda with the two fingers locked
-(``pin.buildReducedModel``, 7 DOF). The base placement from the TOML is baked into the model
+Each ``[[arm]]`` names a known robot (``robot = "panda" | "iiwa" | "ur5" | ...``, the defaults
+in footteleop.robot.catalog: flange frame, locked joints, seed posture, mount offset) or a URDF
+(``urdf = "..."`` relative to the scene file, with its ``flange_frame``); no robot and no urdf
+means the Panda. Locked joints (the Panda's fingers) are removed with ``pin.buildReducedModel``;
+the arm keeps every other joint (nq from the model: 7 for the Panda and the iiwa, 6 for a UR5).
+The base placement from the TOML is baked into the model
 (the placement of joint 1 and of everything fixed to the universe), so forward kinematics gives
 world coordinates directly. An instrument (a straight shaft of ``shaft_length``) is rigidly mounted
 ``mount_offset`` along the flange z axis; the frame ``<name>_tool_tip`` sits at its tip with the
@@ -9,11 +13,14 @@ flange's orientation, so its z axis points along the shaft, toward the tip (into
 The shaft and a tip marker are added to the arm's visual GeometryModel.
 
 ``q_home`` is solved at load time (footteleop.robot.home): shaft through the trocar, tip
-``home_insertion`` deep along ``home_direction``.
+``home_insertion`` deep along ``home_direction``. The whole file is checked against
+footteleop.schemas.SCENE first (types, finite values, ranges, unknown keys), before any model
+is built.
 """
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,7 +30,8 @@ import pinocchio as pin
 
 from ..config import load_toml, require
 from ..errors import ConfigError, RobotError
-from ..paths import robot_file
+from ..paths import robot_file, robots_dir
+from .catalog import robot_spec
 from .home import solve_home
 
 try:  # Pinocchio 3 ships coal (formerly hppfcl)
@@ -41,13 +49,13 @@ class Arm:
 
     name: str
     role: str                      # "hand" or "foot"
-    model: pin.Model               # 7 DOF, base placement baked in
+    model: pin.Model               # nq DOF (7 for the Panda), base placement baked in
     data: pin.Data
     visual_model: pin.GeometryModel
     collision_model: pin.GeometryModel | None
-    q_home: np.ndarray             # (7,) rad
+    q_home: np.ndarray             # (nq,) rad
     tool_frame: int                # frame id of the instrument tip
-    flange_frame: int              # frame id of the flange (panda_link8)
+    flange_frame: int              # frame id of the flange (panda_link8 on the Panda)
     trocar: np.ndarray             # (3,) m, world: the remote centre of motion
     shaft_length: float            # m, mount point to tip
     shaft_radius: float            # m
@@ -55,9 +63,11 @@ class Arm:
     home_insertion: float          # m, trocar to tip at home
     home_direction: np.ndarray     # (3,) unit, shaft direction at home (into the patient)
     base: pin.SE3                  # world placement of the arm base
-    q_min: np.ndarray = field(repr=False, default=None)   # (7,) rad
-    q_max: np.ndarray = field(repr=False, default=None)   # (7,) rad
-    v_max: np.ndarray = field(repr=False, default=None)   # (7,) rad/s
+    q_min: np.ndarray = field(repr=False, default=None)   # (nq,) rad
+    q_max: np.ndarray = field(repr=False, default=None)   # (nq,) rad
+    v_max: np.ndarray = field(repr=False, default=None)   # (nq,) rad/s
+    robot: str = "panda"           # catalog name, or the URDF's file name
+    robot_source: str = ""         # where the model came from (example-robot-data name, URDF path)
 
     @property
     def nq(self) -> int:
@@ -136,23 +146,85 @@ def _add_instrument(model, visual, name, flange, mount_offset, length, radius):
     return fid
 
 
-def _load_panda():
-    import example_robot_data as erd  # imported lazily: it is the slow part
-
-    try:
-        return erd.load("panda")
-    except Exception as exc:  # noqa: BLE001 - any loader fault is one message
-        raise RobotError(f"example-robot-data could not load 'panda' ({exc}); reinstall example-robot-data") from None
+#: full models by source, loaded once per process (buildReducedModel copies them per arm)
+_MODELS: dict[str, tuple] = {}
 
 
-def _build_arm(cfg: dict, defaults: dict, panda, where: str) -> Arm:
-    c = {**defaults, **cfg}
-    name = str(require(c, "name", where))
+def _load_robot(c: dict, scene_dir: Path, where: str):
+    """(model, visual, collision, robot name, source) of an arm's full (unreduced) robot."""
+    if "urdf" in c:
+        urdf = Path(str(c["urdf"]))
+        urdf = urdf if urdf.is_absolute() else scene_dir / urdf
+        name, key = urdf.stem, f"urdf:{urdf.resolve()}"
+    else:
+        spec = robot_spec(str(c.get("robot", "panda")), where)
+        name = spec.name
+        if spec.urdf is not None:
+            urdf = robots_dir() / spec.urdf
+            key = f"urdf:{urdf.resolve()}"
+        else:
+            urdf, key = None, f"erd:{spec.erd}"
+    if key not in _MODELS:
+        if urdf is None:
+            import example_robot_data as erd  # imported lazily: it is the slow part
+
+            try:
+                r = erd.load(spec.erd)
+            except Exception as exc:  # noqa: BLE001 - any loader fault is one message
+                raise RobotError(f"{where}: example-robot-data could not load {spec.erd!r} ({exc}); "
+                                 "reinstall example-robot-data") from None
+            _MODELS[key] = (r.model, r.visual_model, r.collision_model, spec.source)
+        else:
+            if not urdf.is_file():
+                raise ConfigError(f"{where}: urdf = {str(c.get('urdf', urdf))!r}: no such file "
+                                  f"({urdf}; a relative path is relative to the scene file)")
+            try:
+                m, col, vis = pin.buildModelsFromUrdf(str(urdf), package_dirs=[str(urdf.parent)])
+            except Exception as exc:  # noqa: BLE001
+                raise RobotError(f"{where}: cannot build a model from {urdf} ({exc}); check the URDF") from None
+            _MODELS[key] = (m, vis, col, str(urdf))
+    full, vis, col, source = _MODELS[key]
+    return full, vis, col, name, source
+
+
+def _reduce(full, geoms, locked, where: str, robot: str):
+    """The model without the ``locked`` joints (held at neutral); every joint left must be one
+    DOF with finite limits (the IK steps q + dq and clips to the box)."""
+    names = list(full.names)
+    bad = [j for j in locked if j not in names[1:]]
+    if bad:
+        close = difflib.get_close_matches(bad[0], names[1:], n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(f"{where}: locked_joints {bad} not joints of {robot}{hint}; "
+                          f"joints are {names[1:]}")
+    model, reduced = pin.buildReducedModel(full, geoms, [full.getJointId(j) for j in locked],
+                                           pin.neutral(full))
+    if model.nq != model.nv or any(model.joints[j].nq != 1 for j in range(1, model.njoints)):
+        raise RobotError(f"{where}: {robot} has joints that are not one revolute/prismatic DOF "
+                         f"(nq {model.nq}, nv {model.nv}); lock them with locked_joints")
+    lo, hi, v = model.lowerPositionLimit, model.upperPositionLimit, model.velocityLimit
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)
+            and np.all(np.isfinite(v)) and np.all(v > 0)):
+        raise RobotError(f"{where}: {robot} needs finite position limits (lo < hi) and velocity "
+                         "limits > 0 on every joint; fix the URDF's <limit> tags")
+    if model.nq < 6:
+        raise RobotError(f"{where}: {robot} has {model.nq} joints; the RCM task (2 rows) plus "
+                         "tip and roll (4 rows) needs at least 6")
+    return model, reduced
+
+
+def _build_arm(cfg: dict, defaults: dict, scene_dir: Path, where: str) -> Arm:
+    name = str(require(cfg, "name", where))
     where = f"{where} arm {name!r}"
+    full, vis_full, col_full, robot, source = _load_robot(cfg, scene_dir, where)
+    robot_defaults = robot_spec(robot, where).defaults() if "urdf" not in cfg else {}
+    c = {**robot_defaults, **defaults, **cfg}
     role = str(require(c, "role", where))
     if role not in ("hand", "foot"):
         raise ConfigError(f"{where}: role must be 'hand' or 'foot', got {role!r}")
     base = placement(_vec(c, "base_xyz", where), np.deg2rad(_vec(c, "base_rpy", where)))
+    if "base_offset" in c:   # the robot's pedestal: its base origin in the [[arm]] base frame, m
+        base = base * pin.SE3(np.eye(3), _vec(c, "base_offset", where))
     trocar = _vec(c, "trocar", where)
     direction = _vec(c, "home_direction", where)
     nd = np.linalg.norm(direction)
@@ -161,25 +233,28 @@ def _build_arm(cfg: dict, defaults: dict, panda, where: str) -> Arm:
     direction = direction / nd
     length = float(require(c, "shaft_length", where))
     radius = float(require(c, "shaft_radius", where))
-    offset = float(require(c, "mount_offset", where))
+    offset = float(c.get("mount_offset", 0.0))
     insertion = float(require(c, "home_insertion", where))
     if not (0.0 < insertion < length):
         raise ConfigError(f"{where}: home_insertion must lie in (0, shaft_length), got {insertion}")
 
-    full = panda.model
-    fingers = [full.getJointId(n) for n in ("panda_finger_joint1", "panda_finger_joint2")]
-    q_lock = pin.neutral(full)
-    model, (visual, collision) = pin.buildReducedModel(
-        full, [panda.visual_model, panda.collision_model], fingers, q_lock)
+    model, (visual, collision) = _reduce(full, [vis_full, col_full],
+                                         list(c.get("locked_joints", [])), where, robot)
     model.name = name
     _bake_base(model, [visual, collision], base)
     flange_name = str(require(c, "flange_frame", where))
     if not model.existFrame(flange_name):
-        raise ConfigError(f"{where}: flange_frame {flange_name!r} is not a frame of the Panda model")
+        close = difflib.get_close_matches(flange_name, [f.name for f in model.frames], n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(f"{where}: flange_frame {flange_name!r} is not a frame of the {robot} "
+                          f"model{hint}")
     flange = model.getFrameId(flange_name)
     tool = _add_instrument(model, visual, name, flange, offset, length, radius)
     data = model.createData()
-    q_seed = _vec(c, "q_seed", where, n=model.nq)
+    if "q_seed" in c:
+        q_seed = _vec(c, "q_seed", where, n=model.nq)
+    else:  # a URDF arm without a seed: the middle of each joint's range
+        q_seed = 0.5 * (model.lowerPositionLimit + model.upperPositionLimit)
     q_home = solve_home(model, tool, trocar, direction, insertion, q_seed, name=name)
     return Arm(
         name=name, role=role, model=model, data=data, visual_model=visual,
@@ -187,7 +262,7 @@ def _build_arm(cfg: dict, defaults: dict, panda, where: str) -> Arm:
         trocar=trocar, shaft_length=length, shaft_radius=radius, mount_offset=offset,
         home_insertion=insertion, home_direction=direction, base=base,
         q_min=model.lowerPositionLimit.copy(), q_max=model.upperPositionLimit.copy(),
-        v_max=model.velocityLimit.copy(),
+        v_max=model.velocityLimit.copy(), robot=robot, robot_source=source,
     )
 
 
@@ -197,6 +272,17 @@ def _section_ik(raw: dict, where: str) -> dict[str, float]:
         if k in ik:
             ik[k] = float(np.deg2rad(ik[k]))
     return ik
+
+
+def _check_margins(arms: list[Arm], ik: dict, where: str) -> None:
+    """[ik] position_margin and limit_zone must leave room inside every arm's joint range."""
+    for a in arms:
+        half = 0.5 * float(np.min(a.q_max - a.q_min))
+        for k in ("position_margin", "limit_zone"):
+            if k in ik and not ik[k] < half:
+                raise ConfigError(
+                    f"{where}: [ik] {k} = {np.degrees(ik[k]):g} deg: must be below half the "
+                    f"smallest joint range of arm {a.name!r} ({a.robot}: {np.degrees(half):.3g} deg)")
 
 
 def _section_trajectory(raw: dict, where: str) -> dict[str, Any]:
@@ -225,18 +311,23 @@ def _rcm_limits(raw: dict, where: str) -> np.ndarray:
 
 def load_scene(path: str | Path | None = None) -> Scene:
     """Read the scene (default ``robots/scene.toml``) and build the arms. Raises ConfigError/RobotError."""
+    from ..schemas import SCENE
+    from ..schema import check
+
     path = robot_file(str(path) if path is not None else "scene.toml")
     raw = load_toml(path)
     where = str(path)
+    check(raw, SCENE, where)            # every key typed, finite, ranged; nothing built yet
     table = {k: _vec(require(raw, "table", where), k, f"{where} [table]") for k in ("size", "center")}
     patient = {k: _vec(require(raw, "patient", where), k, f"{where} [patient]") for k in ("size", "center")}
     defaults = raw.get("instrument", {})
     arms_cfg = require(raw, "arm", where)
-    panda = _load_panda()
-    arms = [_build_arm(a, defaults, panda, where) for a in arms_cfg]
-    names = [a.name for a in arms]
+    names = [str(a.get("name")) for a in arms_cfg]
     if len(set(names)) != len(names):
         raise ConfigError(f"{where}: arm names must be unique, got {names}")
+    arms = [_build_arm(a, defaults, Path(path).parent, where) for a in arms_cfg]
+    ik = _section_ik(raw, where)
+    _check_margins(arms, ik, where)
     p = raw.get("pedal", {})
     pedal_xyz = _vec(p, "base_xyz", f"{where} [pedal]") if p else np.array([-0.4, -0.95, 0.0])
     pedal_rpy = np.deg2rad(_vec(p, "base_rpy", f"{where} [pedal]")) if p else np.zeros(3)
@@ -245,5 +336,5 @@ def load_scene(path: str | Path | None = None) -> Scene:
         "base_xyz": pedal_xyz, "base_rpy": pedal_rpy, "base": placement(pedal_xyz, pedal_rpy),
     }
     return Scene(arms=arms, table=table, patient=patient, pedal=pedal,
-                 rcm_limits=_rcm_limits(raw, where), ik=_section_ik(raw, where),
+                 rcm_limits=_rcm_limits(raw, where), ik=ik,
                  trajectory=_section_trajectory(raw, where), path=Path(path))
