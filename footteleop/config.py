@@ -14,9 +14,21 @@ else:  # pragma: no cover
 from .errors import ConfigError
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file; any fault becomes a one-line ConfigError naming the file."""
+def load_toml(path: str | Path, schema=None) -> dict[str, Any]:
+    """Parse a TOML file; any fault becomes a one-line ConfigError naming the file.
+
+    ``schema``: a footteleop.schema.Table the whole document is checked against (types, finite
+    values, ranges, unknown keys) before it is returned (footteleop.schemas has the files')."""
     path = Path(path)
+    doc = _parse(path)
+    if schema is not None:
+        from .schema import check
+
+        check(doc, schema, str(path))
+    return doc
+
+
+def _parse(path: Path) -> dict[str, Any]:
     try:
         with path.open("rb") as fh:
             return tomllib.load(fh)

@@ -242,13 +242,14 @@ class StrList:
 
     max_n: int = 64
     required: bool = False
+    nonempty: bool = True
 
     def allowed(self) -> str:
-        return f"a list of at most {self.max_n} strings"
+        return f"a list of at most {self.max_n} {'non-empty ' if self.nonempty else ''}strings"
 
     def check(self, v: Any) -> list[str]:
         if (not isinstance(v, (list, tuple)) or len(v) > self.max_n
-                or not all(isinstance(s, str) and s.strip() for s in v)):
+                or not all(isinstance(s, str) and (s.strip() or not self.nonempty) for s in v)):
             raise SchemaError(f"must be {self.allowed()}")
         return list(v)
 

@@ -133,8 +133,8 @@ def test_linear_mappings_go_past_one_in_isometric_mode(coupled):
     ("{not json", "not JSON"),
     ('{"format": "other"}', "not a footteleop mapping"),
     ('{"format": "footteleop-mapping", "method": "magic"}', "unknown mapping method"),
-    ('{"format": "footteleop-mapping", "method": "ridge", "home": [0]}', "malformed"),
-    ('{"format": "footteleop-mapping", "method": "ridge"}', "lacks field"),
+    ('{"format": "footteleop-mapping", "method": "ridge", "home": [0]}', r"home = \[0\]: must be a list of 8"),
+    ('{"format": "footteleop-mapping", "method": "ridge"}', "missing key"),
 ])
 def test_bad_model_file(tmp_path, body, fault):
     p = tmp_path / "m.json"

@@ -136,8 +136,10 @@ def _axis(name: str, t: dict, where: str) -> AxisConfig:
 
 def load_command_config(path: str | Path = "teleop.toml") -> CommandConfig:
     """Read the [command] section of ``path`` (a file in robots/ by name, or a path)."""
+    from ..schemas import TELEOP
+
     p = robot_file(str(path))
-    data = load_toml(p)
+    data = load_toml(p, TELEOP)
     where = str(p)
     c = require(data, "command", where)
     axes_t = require(c, "axes", f"{where} [command]")

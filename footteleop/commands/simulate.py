@@ -36,7 +36,7 @@ def run(args) -> int:
         return 0
     if args.params:
         try:
-            params = SubjectParams.from_dict(json.loads(Path(args.params).read_text()))
+            params = SubjectParams.from_dict(json.loads(Path(args.params).read_text()), args.params)
         except (OSError, ValueError, TypeError) as exc:
             raise FootTeleopError(f"{args.params}: cannot read subject parameters ({exc})") from None
     else:

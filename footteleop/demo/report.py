@@ -38,6 +38,7 @@ class ArmStats:
 
     def __init__(self, arm, n: int, dt: float = 1e-3):
         self.name, self.role, self.dt = arm.name, arm.role, float(dt)
+        self.robot = getattr(arm, "robot", "")
         self.q_min, self.q_max = np.asarray(arm.q_min, float), np.asarray(arm.q_max, float)
         self.rcm = np.zeros(n)
         self.tip = np.zeros(n)
@@ -63,6 +64,7 @@ class ArmStats:
         n = self.n
         return {
             "role": self.role,
+            "robot": self.robot,
             "rcm_error_mm": percentiles(self.rcm[:n], 1e3),
             "tracking_error_mm": percentiles(self.tip[:n], 1e3),
             "tracking_over_1mm_s": float(np.count_nonzero(self.tip[:n] > 1e-3) * self.dt),

@@ -50,6 +50,10 @@ class DeviceConfig:
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "<dict>") -> "DeviceConfig":
+        from ..schema import check
+        from ..schemas import FOOT_INTERFACE
+
+        check(d, FOOT_INTERFACE, where)   # types, finite, ranges, unknown keys: first
         def num(sec: str, key: str, default=None, positive=True):
             tab = d.get(sec, {}) if default is not None else require(d, sec, where)
             val = tab.get(key, default) if default is not None else require(tab, key, f"{where} [{sec}]")

@@ -57,7 +57,7 @@ def load_model(path: str | os.PathLike) -> Mapping:
     if not isinstance(d, dict) or d.get("format") != "footteleop-mapping":
         raise ModelError(f"{path}: not a footteleop mapping model (no format field)")
     method = d.get("method")
-    if method not in MAPPINGS:
+    if not isinstance(method, str) or method not in MAPPINGS:   # a list here is unhashable
         raise ModelError(f"{path}: unknown mapping method {method!r}")
     return MAPPINGS[method].from_dict(d, str(path))
 

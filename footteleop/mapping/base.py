@@ -25,12 +25,31 @@ import numpy as np
 
 from ..errors import ModelError
 from ..recording import Recording
+from ..schema import Any_, Either, Mat, Null, Num, Str, StrList, Table, Vec, check
 from ..signal import Tare
 
 FORMAT = "footteleop-mapping"
 FORMAT_VERSION = 1
 #: zero band fractions of section VI: 30 % for x, y, 40 % for phi, theta
 ZERO_BAND_FRACTIONS = np.array([0.3, 0.3, 0.4, 0.4])
+
+
+#: every saved model's top level (``params`` is per method: the class's ``PARAMS``). Forces in N;
+#: scales in the method's raw units (> 0); the zero band in normalised D, each row [lo, hi]
+#: with -1 < lo < hi < 1 (the deadband divides by 1 - hi and 1 + lo).
+MODEL_SCHEMA = {
+    "format": Str((FORMAT,), required=True),
+    "format_version": Num(FORMAT_VERSION, FORMAT_VERSION, integer=True, required=True),
+    "method": Str(required=True, max_len=64),
+    "home": Vec(8, Num(-1e4, 1e4, unit="N"), required=True),
+    "scale_hi": Vec(4, Num(0.0, 1e12, lo_open=True), required=True),
+    "scale_lo": Vec(4, Num(0.0, 1e12, lo_open=True), required=True),
+    "zero_band": Mat(4, 2, Num(-1.0, 1.0, lo_open=True, hi_open=True), ordered=True, required=True),
+    "seed": Either((Null(), Num(0, 2**32 - 1, integer=True))),
+    "warnings": StrList(max_n=10_000, nonempty=False),
+    "info": Any_(),          # fit diagnostics: stored, never computed with
+    "libraries": Any_(),
+}
 
 
 def default_zero_band() -> np.ndarray:
@@ -74,6 +93,8 @@ class Mapping:
 
     name = "base"
     seed: int | None = None
+    #: schema of the saved ``params`` (footteleop.schema.Table); subclasses set theirs
+    PARAMS = Table({})
 
     def __init__(self):
         self.home: np.ndarray | None = None
@@ -174,6 +195,9 @@ class Mapping:
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "<dict>") -> "Mapping":
+        # the whole file first: types, finite values, ranges, unknown keys, blamed on the file
+        check(d, Table({**MODEL_SCHEMA, "params": Table(cls.PARAMS.fields, required=True)}),
+              where, ModelError)
         m = cls()
         try:
             m.home = _vec(d["home"], 8, "home")

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..directions import DOF_NAMES, calibration_codes, intent
 from ..errors import ModelError
+from ..schema import Either, Mat, Null, Num, Str, Table, Vec
 from .base import Mapping, _mat, _vec
 
 
@@ -102,6 +103,14 @@ class ICAMapping(Mapping):
 
     def _raw(self, F, home):
         return ((F - home) / self.sigma) @ self.T.T
+
+    PARAMS = Table({"T": Mat(4, 8, Num(-1e9, 1e9), required=True),
+                    "zscore_mean": Vec(8, Num(-1e4, 1e4, unit="N"), required=True),
+                    "zscore_sigma": Vec(8, Num(0.0, 1e9, lo_open=True, unit="N"), required=True),
+                    "n_components": Either((Num(1, 8, integer=True), Str(("cv",)))),
+                    "random_state": Either((Null(), Num(0, 2**32 - 1, integer=True))),
+                    "max_iter": Num(1, 1e6, integer=True),
+                    "tol": Num(0.0, 1.0, lo_open=True)})
 
     def _params(self) -> dict:
         return {"T": self.T.tolist(), "zscore_mean": self.mean.tolist(),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import KinematicsError
+from ..schema import Str, StrList, Table
 from .base import Mapping
 
 
@@ -54,6 +55,8 @@ class KinematicMapping(Mapping):
     def _raw(self, F, home):
         dev = self._dev()
         return pose_from_forces(dev, F) - pose_from_forces(dev, home)[0]
+
+    PARAMS = Table({"device": Str(max_len=256), "units": StrList(max_n=4)})
 
     def _params(self) -> dict:
         return {"device": "FootInterface.default()", "units": ["m", "m", "rad", "rad"]}

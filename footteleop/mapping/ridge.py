@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..directions import intent
+from ..schema import Either, Mat, Null, Num, Str, Table, Vec
 from .base import Mapping, _mat, _vec
 from .ica import zscore_sigma
 
@@ -108,6 +109,11 @@ class RidgeMapping(Mapping):
 
     def _raw_one(self, f):
         return ((f - self.home) / self.sigma) @ self.W.T
+
+    PARAMS = Table({"W": Mat(4, 8, Num(-1e9, 1e9), required=True),
+                    "sigma": Vec(8, Num(0.0, 1e9, lo_open=True, unit="N"), required=True),
+                    "lambda": Num(0.0, 1e12),
+                    "targets": Str(max_len=64, nonempty=False)})
 
     def _params(self) -> dict:
         return {"W": self.W.tolist(), "sigma": self.sigma.tolist(), "lambda": self.lam,

@@ -40,7 +40,9 @@ def load_pedal(path: str | Path | None = None, base: pin.SE3 | None = None) -> P
     if path is None or base is None:
         from .scene import load_toml, placement  # noqa: PLC0415 - avoids building the arms
 
-        raw = load_toml(robot_file("scene.toml")).get("pedal", {})
+        from ..schemas import SCENE
+
+        raw = load_toml(robot_file("scene.toml"), SCENE).get("pedal", {})
         if path is None:
             path = raw.get("urdf", "foot_pedal.urdf")
         if base is None:

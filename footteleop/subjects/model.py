@@ -37,7 +37,9 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..directions import BLOCKS, DIAGONAL, DOF_NAMES, SINGLE, intent
+from ..errors import ModelError
 from ..recording import Recording
+from ..schema import Mat, Num, Str, Table, Vec, check
 from .protocol import BREAK_S, Movement, block_movements, min_jerk
 
 MODEL_NAME = "footteleop.subjects.SubjectModel"
@@ -84,12 +86,44 @@ class SubjectParams:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "SubjectParams":
-        names = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in d.items() if k in names})
+    def from_dict(cls, d: dict, where: str = "<dict>") -> "SubjectParams":
+        """Parameters from a dict (a params JSON); every key checked against PARAMS_SCHEMA
+        first (ModelError naming ``where``, the key, the value and what is allowed)."""
+        check(d, PARAMS_SCHEMA, where, ModelError)
+        return cls(**d)
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), separators=(",", ":"))
+
+
+def _sd(hi: float = 1.0) -> Num:
+    return Num(0.0, hi)
+
+
+def _time(hi: float = 60.0) -> Num:
+    return Num(0.0, hi, lo_open=True, unit="s")
+
+
+#: SubjectParams as JSON: normalised DOF units unless stated (1 = the workspace boundary)
+PARAMS_SCHEMA = Table({
+    "subject": Str(max_len=128),
+    "seed": Num(0, 2**63 - 1, integer=True),
+    "mixing": Mat(4, 4, Num(-10.0, 10.0)),
+    "reach_pos": Vec(4, Num(0.0, 10.0)),
+    "reach_neg": Vec(4, Num(0.0, 10.0)),
+    "even": Mat(8, 4, Num(-10.0, 10.0)),
+    "lag": Vec(4, Num(0.0, 5.0, unit="s")),
+    "diag_balance": Vec(12, Num(-10.0, 10.0)),
+    "t_out": _time(), "t_back": _time(), "hold": _time(), "rest": _time(),
+    "initial_rest": _time(),
+    "duration_cv": _sd(), "trial_gain_sd": _sd(), "trial_coupling_sd": _sd(),
+    "diag_balance_trial_sd": _sd(), "session_shift_sd": _sd(),
+    "motor_noise": _sd(), "motor_noise_hz": Num(0.0, 1e3, lo_open=True, unit="Hz"),
+    "tremor_amp": _sd(), "tremor_hz": Num(0.0, 1e3, lo_open=True, unit="Hz"),
+    "home_offset_sd": _sd(),
+    "sensor_noise_n": Num(0.0, 100.0, unit="N"), "drift_n": Num(0.0, 100.0, unit="N per sqrt(s)"),
+    "sample_rate_hz": Num(0.0, 1e4, lo_open=True, unit="Hz"),
+})
 
 
 def _lowpass_noise(rng: np.random.Generator, n: int, k: int, fc: float, fs: float) -> np.ndarray:

@@ -71,10 +71,25 @@ class PipelineConfig:
     arm: str = "foot"
     velocity_interface: bool = False
 
+    def __post_init__(self):
+        # also for configs built in code: a rate the loop cannot run (0, NaN, 1e12 Hz) or an
+        # unknown filter is refused here, before any buffer is sized from it
+        from ..schema import SchemaError
+        from ..schemas import TELEOP
+
+        spec = TELEOP.fields["pipeline"].fields
+        for key, value in (("rate_Hz", self.rate_hz), ("filter", self.filter)):
+            try:
+                spec[key].check(value)
+            except SchemaError as exc:
+                raise ConfigError(f"PipelineConfig: {key} = {value!r}: {exc}") from None
+
     @classmethod
     def load(cls, path="teleop.toml") -> "PipelineConfig":
+        from ..schemas import TELEOP
+
         p = robot_file(str(path))
-        t = load_toml(p).get("pipeline", {})
+        t = load_toml(p, TELEOP).get("pipeline", {})   # the whole file is checked
         c = cls(float(t.get("rate_Hz", 1000.0)), str(t.get("filter", "one_euro")),
                 str(t.get("arm", "foot")), bool(t.get("velocity_interface", False)))
         if not c.rate_hz > 0:

@@ -56,7 +56,9 @@ class BackCalculation:
 
     @classmethod
     def from_config(cls, ik, law, smoother, config="teleop.toml") -> "BackCalculation":
-        t = load_toml(robot_file(str(config))).get("windup", {})
+        from ..schemas import TELEOP
+
+        t = load_toml(robot_file(str(config)), TELEOP).get("windup", {})
         return cls(ik, law, smoother, float(t.get("tip_margin_mm", 0.3)) * 1e-3,
                    math.radians(float(t.get("roll_margin_deg", 10.0))),
                    bool(t.get("enabled", True)))
