@@ -75,6 +75,9 @@ class Command:
         self._rate_src = self._source.tolist()
         self._rate_f = [False] * n
         self._t_last: float | None = None
+        # r0 for a clutch re-latch (None: the current command); the pipeline points it at the
+        # reference the arm tracks where that is saturated (teleop/saturation.py)
+        self.latch_at = None
         self.reset(r_home)
 
     def reset(self, r_home=None, t: float = 0.0) -> None:
@@ -127,7 +130,7 @@ class Command:
             out.rate_mode[:] = False
         else:
             if transition == "latch":
-                self.law.latch(out.u, t)
+                self.law.latch(out.u, t, self.latch_at)
             elif transition == "resume":
                 self.law.resume(t)
             self.law.step_floats(self._u_f, self._excess_f, t, dt)

@@ -72,6 +72,7 @@ class HybridLaw:
         self._a = np.zeros(n)
         self._b = np.zeros(n)
         self.t_latch = 0.0
+        self.latches = 0
         self.reset(np.zeros(n) if r_init is None else r_init)
 
     @classmethod
@@ -89,8 +90,14 @@ class HybridLaw:
         self.w[:] = 0.0
         self.t_latch = t
 
-    def latch(self, u, t: float) -> None:
-        self.r0[:] = self.r
+    def latch(self, u, t: float, r0=None) -> None:
+        """Re-latch: r0 = ``r0`` (clipped to the limits; default the current command r), u0 = u,
+        rho = 0. ``latches`` counts the calls (the clutch's own mapping changes)."""
+        if r0 is None:
+            self.r0[:] = self.r
+        else:
+            np.minimum(np.maximum(np.asarray(r0, dtype=float), self.lo), self.hi, out=self.r0)
+        self.latches += 1
         self.u0[:] = u
         self.rho[:] = 0.0
         self.t_latch = t
@@ -103,7 +110,8 @@ class HybridLaw:
         return self.r, self.w
 
     def back_calculate(self, u, lo, hi) -> bool:
-        """Anti-windup from the arm (back-calculation, docs/teleop.md "What the arm cannot follow").
+        """Anti-windup from the arm (back-calculation; off by default, docs/teleop.md "What the
+        arm cannot follow": it shifts the operator's mapping, which teleop/saturation.py does not).
 
         Where the last command r_j lies outside [lo_j, hi_j] (the arm's achieved coordinates
         plus a margin, footteleop.teleop.windup), shift rho_j so that r_raw_j = r0_j + s_j g_j

@@ -26,7 +26,9 @@ from ..command.config import CommandConfig
 from ..config import load_toml
 from ..errors import ConfigError, FootTeleopError
 from ..paths import robot_file
+from .saturation import Saturation
 from .stages import IKStage, MappingStage, ModesStage, SignalStage, TrajectoryStage
+from .tracking import CommandTracking
 from .windup import BackCalculation
 
 #: Cycle-time ring for report() in the live loop (the last this-many cycles).
@@ -43,6 +45,11 @@ class CycleOutput:
     isometric, rate_mode: (4,) bool. engaged, hold, reason: clutch state ("" = driving).
     rcm_error, tip_error: m (IK, at this cycle's input q). fault: the rejected sample's reason
     this cycle, or "". faults: running count by reason (the pipeline's Counter).
+    saturated: (4,) bool, the coordinates whose reference was held at what the arm reaches this
+    cycle (teleop/saturation.py). command_error, command_roll_error: m, rad, the tool tip FK(q)
+    vs the operator's command r_target; smoothed_error, smoothed_roll_error: vs the unclamped
+    Ruckig trajectory of r_target (teleop/tracking.py; NaN without the shadow smoother).
+    roll_error: rad, the IK's (input q vs r).
     """
 
     t: float
@@ -60,6 +67,12 @@ class CycleOutput:
     tip_error: float = 0.0
     fault: str = ""
     faults: Counter = field(default_factory=Counter)
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(4, bool))
+    command_error: float = 0.0
+    command_roll_error: float = 0.0
+    smoothed_error: float = 0.0
+    smoothed_roll_error: float = 0.0
+    roll_error: float = 0.0
 
 
 @dataclass
@@ -125,8 +138,26 @@ class Pipeline:
             smoother = Smoother(4, self.dt, self.v_max, self.a_max,
                                 np.asarray(tr["j_max"], float), position=self.r_home)
         self.trajectory = TrajectoryStage(smoother, self.pconfig.velocity_interface)
-        # the reference never leads the arm by more than a margin (teleop/windup.py)
+        # where the arm cannot follow, the reference is held at what it reaches and the
+        # operator's mapping is kept (teleop/saturation.py); the back-calculation that also
+        # shifted the command law's offset (teleop/windup.py) stays as an opt-in comparison
+        self.saturation = Saturation.from_config(self.ik.ik, smoother, config)
         self.windup = BackCalculation.from_config(self.ik.ik, self.command.law, smoother, config)
+        # tracking against the operator's command (teleop/tracking.py): a shadow smoother with
+        # the same limits runs on the command and is never clamped
+        tcfg = load_toml(robot_file(str(config))).get("tracking", {})
+        shadow = None
+        if bool(tcfg.get("shadow", True)):
+            from ..trajectory import Smoother
+
+            shadow = TrajectoryStage(Smoother(4, smoother.dt, smoother.v_max, smoother.a_max,
+                                              smoother.j_max, position=self.r_home),
+                                     self.pconfig.velocity_interface)
+        self.tracking = CommandTracking(self.ik.ik, shadow)
+        # a clutch re-latch takes the mapping's r0 at the reference the arm tracks for the
+        # coordinates saturated at that moment (the arm starts from where it is held)
+        self._latch_r = self.command.law.r.copy()
+        self.command.latch_at = self._latch_r
         self.q_min, self.q_max = self.arm.q_min, self.arm.q_max
         self.qd_step = self.arm.v_max * self.dt                 # rad per cycle at v_max
         self._lock = threading.Lock()
@@ -137,7 +168,10 @@ class Pipeline:
                                self.trajectory.position, self.trajectory.velocity,
                                self.command.out.isometric, self.command.out.rate_mode)
         self.out.faults = self.guard.faults
+        self.out.saturated = self.saturation.saturated
         self._limits_l = (self.q_min.tolist(), self.q_max.tolist(), self.qd_step.tolist())
+        law = self.command.law
+        self._law_lim = list(zip(law.lo.tolist(), law.hi.tolist()))
         self.reset_stats()
 
     # ---------------------------------------------------------------- construction helpers
@@ -195,9 +229,36 @@ class Pipeline:
             else:
                 fault = reason
                 co = cmd.step(t, fault=True)
+        law = cmd.law
+        mstate = (law.r0.tolist(), law.u0.tolist(), law.rho.tolist())
         p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
         res = self.ik.step(p)
+        e_raw, roll_raw, e_s, roll_s = self.tracking.step(self.ik.q, co.position, co.velocity,
+                                                          co.rate_mode)
+        sat = self.saturation.step(res, self.ik.q, self.tracking.fk)
         self.windup.step(res, self.ik.q, co.u)
+        # the operator's mapping (r0, u0, rho) may change only inside Command.step (the law's
+        # own integration and the clutch's latch): anything after it is a mapping shift
+        if (law.r0.tolist(), law.u0.tolist(), law.rho.tolist()) != mstate:
+            self.mapping_shifts += 1
+        lr = self._latch_r
+        lr[:] = law.r
+        if sat:
+            s_ = self.saturation.saturated
+            lr[s_] = self.smoother_position()[s_]
+        driving = not co.reason
+        if driving:
+            self.driving_cycles += 1
+            if sat:
+                self.saturated_driving += 1
+            for x, (lo, hi) in zip(co.position.tolist(), self._law_lim):
+                if x <= lo or x >= hi:
+                    self.command_limit_cycles += 1
+                    break
+        if res.limited:
+            self.ik_limited_cycles += 1
+        if res.scale < 1.0:
+            self.ik_slowdown_cycles += 1
         # limit bookkeeping (counts of cycles with any violation), checked independently of
         # the IK; a loop over 7 floats costs less than NumPy comparisons and reductions
         jl = vl = False
@@ -218,14 +279,22 @@ class Pipeline:
             out.rcm_error = res.rcm_error
             out.tip_error = res.tip_error
             out.fault = fault
+            out.command_error, out.command_roll_error = e_raw, roll_raw
+            out.smoothed_error, out.smoothed_roll_error = e_s, roll_s
+            out.roll_error = res.roll_error
             self._snap = None
         self.cycles += 1
         k = self._ring_pos
         self._rcm[k] = res.rcm_error
         self._tip[k] = res.tip_error
+        self._trk[k] = (e_raw, roll_raw, e_s, roll_s, res.roll_error, driving, sat)
         self._cycle[k] = time.perf_counter() - c0
         self._ring_pos = (k + 1) % TIMING_RING
         return out
+
+    def smoother_position(self) -> np.ndarray:
+        """Ruckig's position after any saturation clamp this cycle (the next start state)."""
+        return np.array(self.trajectory.smoother._state[0])
 
     def _stage_fault(self, exc: Exception) -> str:
         """A valid-looking sample a stage could not process (e.g. the device model found no
@@ -244,7 +313,8 @@ class Pipeline:
                     "isometric": o.isometric.copy(), "rate_mode": o.rate_mode.copy(),
                     "engaged": o.engaged, "hold": o.hold, "reason": o.reason,
                     "rcm_error": o.rcm_error, "tip_error": o.tip_error,
-                    "faults": dict(o.faults)}
+                    "faults": dict(o.faults), "saturated": o.saturated.copy(),
+                    "command_error": o.command_error, "smoothed_error": o.smoothed_error}
 
     # ---------------------------------------------------------------- stats
     def reset_stats(self) -> None:
@@ -255,18 +325,48 @@ class Pipeline:
         self._rcm = np.zeros(TIMING_RING)
         self._tip = np.zeros(TIMING_RING)
         self._cycle = np.zeros(TIMING_RING)
+        # e_raw, roll_raw, e_s, roll_s (m, rad), IK roll error (rad), driving, saturated
+        self._trk = np.zeros((TIMING_RING, 7))
+        self.mapping_shifts = 0
+        self.driving_cycles = 0
+        self.saturated_driving = 0
+        self.command_limit_cycles = 0
+        self.ik_limited_cycles = 0
+        self.ik_slowdown_cycles = 0
+        sat = getattr(self, "saturation", None)
+        if sat is not None:
+            sat.counts[:] = 0
+            sat.cycles = 0
 
     def report(self) -> dict:
         """Summary of the cycles so far (the last TIMING_RING for the distributions)."""
         n = min(self.cycles, TIMING_RING)
         rcm, tip, cyc = self._rcm[:n], self._tip[:n], self._cycle[:n]
         rejected = sum(v for k, v in self.guard.faults.items() if not k.startswith("stage:"))
+        T = self._trk[:n]
         return summary(n_samples=self.guard.accepted + rejected,
                        cycles=self.cycles, mapping=self.mapping.name, rcm=rcm, tip=tip,
                        cycle_s=cyc, jl=self.joint_limit_violations,
                        vl=self.velocity_limit_violations, faults=self.guard.faults,
                        holds=self.command.clutch.holds, synthetic=self._synthetic(),
-                       windup_clamps=self.windup.clamps)
+                       windup_clamps=self.windup.clamps,
+                       tracking=self._tracking_report(T[:, 0], T[:, 1], T[:, 2], T[:, 3],
+                                                      T[:, 4], T[:, 5] > 0))
+
+    def _tracking_report(self, e_raw, roll_raw, e_s, roll_s, roll_ik, driving) -> dict:
+        """The keys against the operator (teleop/tracking.py) and the mechanism counts."""
+        c = self.saturation.counts
+        return tracking_summary(
+            e_raw[driving], roll_raw[driving], e_s[driving], roll_s[driving], roll_ik[driving],
+            driving_cycles=self.driving_cycles, saturated_driving=self.saturated_driving,
+            mapping_shifts=self.mapping_shifts,
+            mechanisms={"saturated_cycles": int(self.saturation.cycles),
+                        "saturated_by_coordinate": {k: int(v) for k, v in
+                                                    zip(("pan", "tilt", "insertion", "roll"), c)},
+                        "command_limit_cycles": int(self.command_limit_cycles),
+                        "ik_limited_cycles": int(self.ik_limited_cycles),
+                        "ik_slowdown_cycles": int(self.ik_slowdown_cycles),
+                        "windup_clamps": int(self.windup.clamps)})
 
     def _synthetic(self) -> bool | None:
         rec = getattr(self, "recording", None)
@@ -307,6 +407,7 @@ class Pipeline:
         arrive[first[ok]] = np.nonzero(ok)[0]          # newest sample wins if several arrive
         res = RunResult.allocate(n_cyc, len(self.arm.q_home)) if record else None
         jl0, vl0 = self.joint_limit_violations, self.velocity_limit_violations
+        self.reset_tracking_stats()
         for k in range(n_cyc):
             i = arrive[k]
             o = self.step(F[i] if i >= 0 else None, float(tk[k]))
@@ -323,14 +424,26 @@ class Pipeline:
                 rcm=res.rcm_error, tip=res.tip_error, cycle_s=res.cycle_s,
                 jl=self.joint_limit_violations - jl0, vl=self.velocity_limit_violations - vl0,
                 faults=self.guard.faults, holds=self.command.clutch.holds,
-                synthetic=self._synthetic(), windup_clamps=self.windup.clamps)
+                synthetic=self._synthetic(), windup_clamps=self.windup.clamps,
+                tracking=self._tracking_report(res.command_error, res.command_roll_error,
+                                               res.smoothed_error, res.smoothed_roll_error,
+                                               res.roll_error, res.reason == ""))
         return res
+
+    def reset_tracking_stats(self) -> None:
+        """Zero the tracking counters (run() does, so its report covers that run only)."""
+        self.mapping_shifts = self.driving_cycles = self.saturated_driving = 0
+        self.command_limit_cycles = self.ik_limited_cycles = self.ik_slowdown_cycles = 0
+        self.saturation.counts[:] = 0
+        self.saturation.cycles = 0
 
 
 class RunResult:
     """Per-cycle arrays of a replay: t, q, dq, r_target, r, dr, rcm_error, tip_error (m),
-    hold (bool), reason (str), fresh (bool: a new sample arrived), cycle_s (s, the step's
-    perf_counter time), plus ``report`` (over every cycle of the run)."""
+    saturated (n, 4) bool, command_error, smoothed_error (m), command_roll_error,
+    smoothed_roll_error, roll_error (rad), hold (bool), reason (str), fresh (bool: a new sample
+    arrived), cycle_s (s, the step's perf_counter time), plus ``report`` (over every cycle of
+    the run)."""
 
     @classmethod
     def allocate(cls, n: int, nq: int) -> "RunResult":
@@ -340,6 +453,10 @@ class RunResult:
         r.r_target, r.r, r.dr = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
         r.rate_mode = np.zeros((n, 4), bool)
         r.rcm_error, r.tip_error = np.zeros(n), np.zeros(n)
+        r.saturated = np.zeros((n, 4), bool)
+        r.command_error, r.command_roll_error = np.zeros(n), np.zeros(n)
+        r.smoothed_error, r.smoothed_roll_error = np.zeros(n), np.zeros(n)
+        r.roll_error = np.zeros(n)
         r.hold = np.zeros(n, bool)
         r.reason = np.empty(n, object)
         r.fresh = np.zeros(n, bool)
@@ -352,6 +469,10 @@ class RunResult:
         self.r_target[k], self.r[k], self.dr[k] = o.r_target, o.r, o.dr
         self.rate_mode[k] = o.rate_mode
         self.rcm_error[k], self.tip_error[k] = o.rcm_error, o.tip_error
+        self.saturated[k] = o.saturated
+        self.command_error[k], self.command_roll_error[k] = o.command_error, o.command_roll_error
+        self.smoothed_error[k], self.smoothed_roll_error[k] = o.smoothed_error, o.smoothed_roll_error
+        self.roll_error[k] = o.roll_error
         self.hold[k], self.reason[k], self.fresh[k] = o.hold, o.reason, fresh
 
 
@@ -361,10 +482,45 @@ def _pct(x: np.ndarray, scale: float) -> dict:
     return {"max": float(x.max() * scale), "p99": float(np.percentile(x, 99) * scale)}
 
 
-def summary(n_samples, cycles, mapping, rcm, tip, cycle_s, jl, vl, faults, holds, synthetic,
-            windup_clamps=0):
-    """The report dict (units in the key names)."""
+def _p3(x: np.ndarray, scale: float) -> dict:
+    x = x[~np.isnan(x)]
+    if len(x) == 0:
+        return {"p50": None, "p99": None, "max": None}
+    return {"p50": float(np.percentile(x, 50) * scale), "p99": float(np.percentile(x, 99) * scale),
+            "max": float(x.max() * scale)}
+
+
+TRACKING_DEFINITION = (
+    "driving cycles; tool tip FK(q of the cycle) vs the tip pose of the command law's output r* "
+    "(before the saturation at the arm, Ruckig and the IK): command_tracking_error_mm; vs the "
+    "unclamped time-optimal Ruckig trajectory of r* (same limits, never saturated): "
+    "command_tracking_error_smoothed_mm and roll_error_deg; tracking_error_mm is the IK's, "
+    "against the saturated reference (teleop/tracking.py)")
+
+
+def tracking_summary(e_raw, roll_raw, e_s, roll_s, roll_ik, driving_cycles, saturated_driving,
+                     mapping_shifts, mechanisms) -> dict:
+    """Report keys against the operator's command (arrays over driving cycles; m, rad)."""
+    r99 = lambda x: {k: v for k, v in _p3(x, 180.0 / np.pi).items() if k != "p50"}  # noqa: E731
     return {
+        "command_tracking_error_mm": _p3(np.asarray(e_raw), 1e3),
+        "command_tracking_error_smoothed_mm": _p3(np.asarray(e_s), 1e3),
+        "roll_error_deg": r99(np.asarray(roll_s)),
+        "roll_error_raw_deg": r99(np.asarray(roll_raw)),
+        "roll_error_ik_deg": r99(np.asarray(roll_ik)),
+        "saturated_fraction": (float(saturated_driving) / driving_cycles if driving_cycles
+                               else 0.0),
+        "mapping_shifts": int(mapping_shifts),
+        "driving_cycles": int(driving_cycles),
+        "mechanisms": mechanisms,
+        "tracking_definition": TRACKING_DEFINITION,
+    }
+
+
+def summary(n_samples, cycles, mapping, rcm, tip, cycle_s, jl, vl, faults, holds, synthetic,
+            windup_clamps=0, tracking=None):
+    """The report dict (units in the key names); ``tracking``: tracking_summary()'s keys."""
+    return {**(tracking or {}),
         "samples": int(n_samples),
         "cycles": int(cycles),
         "mapping": mapping,

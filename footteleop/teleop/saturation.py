@@ -1,0 +1,100 @@
+"""Saturation at what the arm reaches: hold the reference, keep the operator's mapping.
+
+Where the arm cannot follow the smoothed reference r (Ruckig's output: a joint at its limit, the
+velocity limits, the IK's singularity slow-down), r is held at what the arm achieves instead of
+running ahead of it. After each IK step in which the arm lags (tip error above ``tip_margin`` or
+roll error above ``roll_margin`` at the input q), the achieved coordinates
+r_a = pose_to_rcm(FK(q_new)) give a band per coordinate
+
+    band_j = [r_a,j - m_j, r_a,j + m_j],
+    m = (tip / (insertion sin(beta)), tip / insertion, tip, roll),   beta = beta0 + tilt
+
+(the pan and tilt margins are the angles that move the tip by ``tip_margin``; roll does not move
+the tip), and Ruckig's state is clamped into it: a clamped coordinate keeps its velocity only if it
+points back into the band (else 0) and restarts with zero acceleration. That coordinate is
+*saturated* this cycle (``saturated`` (4,) bool, pan, tilt, insertion, roll).
+
+Unlike the back-calculation it replaces (teleop/windup.py, which also shifted the command law's
+offset rho), nothing here touches the command law: the operator's command r* = r0 + p + rho keeps
+the foot-to-instrument mapping, Ruckig keeps r* as its target, and when the foot comes back to
+where the arm can follow, the reference leaves the band toward r* on the next cycle and the
+instrument returns to where the mapping says. While saturated the instrument stops where it is and
+the report says how often (``saturated_fraction``); only the operator's clutch (a re-latch) may
+move the mapping, and then to where the arm is held (``latch_reference``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ..config import load_toml
+from ..paths import robot_file
+
+
+class Saturation:
+    """``step(res, q_new, fk=None) -> bool``: clamp the smoother's state to what the arm reaches.
+
+    ik: footteleop.ik.RcmIK. smoother: trajectory.Smoother. tip_margin (m), roll_margin (rad).
+    ``saturated`` (4,) bool: coordinates held back this cycle; ``counts`` (4,) cycles per
+    coordinate; ``cycles``: cycles with any. ``fk``: the tool pose at q_new (R (3, 3), t (3,))
+    when the caller has it (saves a forward kinematics).
+    """
+
+    def __init__(self, ik, smoother, tip_margin: float = 3e-4,
+                 roll_margin: float = math.radians(2.0), enabled: bool = True):
+        self.ik, self.smoother = ik, smoother
+        self.tip_margin, self.roll_margin = float(tip_margin), float(roll_margin)
+        self.enabled = bool(enabled)
+        self.data = ik.model.createData()          # its own: the IK's data holds the input q
+        self._ins_min = float(ik.params["min_insertion"])
+        self.saturated = np.zeros(4, bool)
+        self.counts = np.zeros(4, np.int64)
+        self.cycles = 0
+
+    @classmethod
+    def from_config(cls, ik, smoother, config="teleop.toml") -> "Saturation":
+        t = load_toml(robot_file(str(config))).get("saturation", {})
+        return cls(ik, smoother, float(t.get("tip_margin_mm", 0.3)) * 1e-3,
+                   math.radians(float(t.get("roll_margin_deg", 2.0))),
+                   bool(t.get("enabled", True)))
+
+    def achieved(self, q, fk=None) -> np.ndarray:
+        """r (4,) of the tool pose at q (the tip projected on the shaft line)."""
+        if fk is None:
+            pin.framesForwardKinematics(self.ik.model, self.data, q)
+            return self.ik.rcm.from_pose(self.data.oMf[self.ik.frame])
+        return self.ik.rcm.from_pose(fk)
+
+    def band(self, r_a) -> tuple[np.ndarray, np.ndarray]:
+        ins = max(float(r_a[2]), self._ins_min)
+        sb = max(math.sin(self.ik.rcm.beta0 + float(r_a[1])), 0.1)
+        m = np.array([self.tip_margin / (ins * sb), self.tip_margin / ins, self.tip_margin,
+                      self.roll_margin])
+        return r_a - m, r_a + m
+
+    def step(self, res, q, fk=None) -> bool:
+        sat = self.saturated
+        if sat[0] or sat[1] or sat[2] or sat[3]:
+            sat[:] = False
+        if not self.enabled or (res.tip_error <= self.tip_margin
+                                and res.roll_error <= self.roll_margin):
+            return False
+        p, v, a = self.smoother.state
+        r_a = self.achieved(q, fk)
+        r_a[3] = p[3] + math.remainder(r_a[3] - p[3], 2.0 * math.pi)   # roll next to the reference
+        lo, hi = self.band(r_a)
+        over, under = p > hi, p < lo
+        np.logical_or(over, under, out=sat)
+        if not sat.any():
+            return False
+        p = np.minimum(np.maximum(p, lo), hi)
+        v[over] = np.minimum(v[over], 0.0)
+        v[under] = np.maximum(v[under], 0.0)
+        a[sat] = 0.0
+        self.smoother.reset(p, v, a)
+        self.counts += sat
+        self.cycles += 1
+        return True
