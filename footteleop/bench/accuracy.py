@@ -8,6 +8,17 @@
   target, m, as RcmIK reports them) over every subject's whole replay through the live Pipeline
   at 1 kHz (``Pipeline.from_recording(rec).run(rec)``, default mapping fitted on set 1).
 - Joint-limit (and joint-velocity-limit) violations: cycles with any joint beyond its limit.
+- Against the operator (teleop/tracking.py): ``command_tracking_error_mm`` (tool tip vs the tip
+  pose of the command law's output r*, raw: includes Ruckig's designed lag) and
+  ``command_tracking_error_smoothed_mm`` / ``roll_error_deg`` (vs the unclamped time-optimal
+  Ruckig trajectory of r*), over driving cycles, and the same restricted to cycles whose
+  reference is reachable (``..._reachable``: a cycle with an error above 1 mm or 2 deg counts
+  as unreachable when the static check of footteleop.ik.reach finds no configuration for its
+  smoothed reference, checked every ``REACH_EVERY`` of those cycles, seeded with the arm's q);
+  ``saturated_fraction``, ``mapping_shifts``, the mechanism counts, and per subject the causes
+  (joints at a position or velocity limit, the IK's singularity slow-down) in the cycles where
+  the error exceeds 1 mm.
+- ``rcm_reachable_fraction``: the [rcm] box sampled (ik/reach.py), figure docs/img/rcm_reachable.png.
 
 The cohort is synthetic (footteleop/data/subjects, docs/subjects.md): the comparison with the
 paper is one of method, not of people. ``quick`` uses subject01 only, and 20 s of its replay.
@@ -20,6 +31,8 @@ import numpy as np
 from .stats import summarize
 
 QUICK_REPLAY_S = 20.0
+REACH_EVERY = 20            # cycles: one static reachability check per this many large-error cycles
+REACH_SAMPLES = 2000        # points of the [rcm] box (quick: 200)
 
 
 def _cohort(quick: bool):
@@ -50,13 +63,84 @@ def direction_accuracy(quick: bool) -> dict:
             "synthetic": res["synthetic"], "fit_on": "set1 (single1 block)"}
 
 
+def _causes(pipe, res, bad) -> dict:
+    """Where the error exceeds the thresholds (``bad`` (n,) bool): fraction of those cycles with
+    each joint within 2 deg of a position limit, at >= 98 % of its per-cycle velocity step, and
+    with the IK's singularity slow-down acting (scale < 1)."""
+    import math
+
+    n = int(bad.sum())
+    if n == 0:
+        return {"cycles": 0}
+    ik = pipe.ik.ik
+    q, dq = res.q[bad], res.dq[bad]
+    m = math.radians(2.0)
+    at_pos = ((q < ik.q_min + m) | (q > ik.q_max - m)).mean(0)
+    at_vel = (np.abs(dq) >= 0.98 * ik.v_step).mean(0)
+    return {"cycles": n,
+            "joint_at_position_limit": {f"q{j + 1}": round(float(v), 3) for j, v in
+                                        enumerate(at_pos) if v > 0.01},
+            "joint_at_velocity_limit": {f"q{j + 1}": round(float(v), 3) for j, v in
+                                        enumerate(at_vel) if v > 0.01},
+            "ik_slowdown": round(float((res.ik_scale[bad] < 1.0).mean()), 3),
+            "saturated": round(float(res.saturated[bad].any(axis=1).mean()), 3)}
+
+
+def _unreachable(pipe, res, bad) -> np.ndarray:
+    """(n,) bool: cycles among ``bad`` whose smoothed reference has no configuration (static
+    check every REACH_EVERY-th of them, seeded with the arm's q; the others take the nearest
+    checked result)."""
+    from footteleop.ik import reach
+
+    idx = np.nonzero(bad)[0]
+    out = np.zeros(len(bad), bool)
+    if len(idx) == 0:
+        return out
+    ik = pipe.ik.ik
+    probe = idx[::REACH_EVERY]
+    ok = np.array([reach.check(ik, res.r_smoothed[k], q_seed=res.q[k], seeds=[ik.q_home]).ok
+                   for k in probe])
+    near = np.clip(np.searchsorted(probe, idx), 0, len(probe) - 1)
+    prev = np.clip(near - 1, 0, len(probe) - 1)
+    pick = np.where(np.abs(probe[prev] - idx) < np.abs(probe[near] - idx), prev, near)
+    out[idx] = ~ok[pick]
+    return out
+
+
+def rcm_reachability(quick: bool, figure: bool = True) -> dict:
+    """``rcm_reachable_fraction`` of the scene's [rcm] box (ik/reach.py) and its figure."""
+    from footteleop.ik import RcmIK, reach
+    from footteleop.paths import robot_file  # noqa: F401 - the scene comes from robots/
+    from footteleop.robot import load_scene
+
+    scene = load_scene()
+    arm = scene.arm("foot")
+    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits)
+    out = reach.reachable_fraction(ik, n=200 if quick else REACH_SAMPLES)
+    if figure and not quick:
+        from pathlib import Path
+
+        path = Path(__file__).resolve().parents[2] / "docs" / "img" / "rcm_reachable.png"
+        try:
+            reach.figure(out, path)
+            out["figure"] = str(path.relative_to(path.parents[2]))
+        except Exception as exc:   # noqa: BLE001 - matplotlib missing: the number stays
+            out["figure"] = f"not drawn ({type(exc).__name__})"
+    return out
+
+
 def tracking(quick: bool) -> dict:
-    """RCM / tip error and limit violations over every subject's replay (default mapping)."""
+    """RCM / tip error and limit violations over every subject's replay (default mapping), and
+    the tracking against the operator's command (module docstring)."""
     from footteleop.recording import read_recording
     from footteleop.teleop import Pipeline
+    from footteleop.teleop.pipeline import TRACKING_DEFINITION, tracking_summary
 
     rcm, tip = [], []
+    raw, sm, roll_s, roll_r, roll_ik, reach_ok = [], [], [], [], [], []
     jl = vl = cycles = 0
+    drive_n = sat_n = shifts = 0
+    mech = {}
     per = {}
     for f in _cohort(quick):
         rec = read_recording(f)
@@ -69,14 +153,57 @@ def tracking(quick: bool) -> dict:
         jl += rep["joint_limit_violations"]
         vl += rep["velocity_limit_violations"]
         cycles += rep["cycles"]
+        bad = driving & ((res.smoothed_error > 1e-3) | (res.smoothed_roll_error > np.radians(2.0)))
+        unreach = _unreachable(pipe, res, bad)
+        for dst, src in ((raw, res.command_error), (sm, res.smoothed_error),
+                         (roll_s, res.smoothed_roll_error), (roll_r, res.command_roll_error),
+                         (roll_ik, res.roll_error)):
+            dst.append(src[driving])
+        reach_ok.append(~unreach[driving])
+        drive_n += rep["driving_cycles"]
+        sat_n += int(round(rep["saturated_fraction"] * rep["driving_cycles"]))
+        shifts += rep["mapping_shifts"]
+        for k, v in rep["mechanisms"].items():
+            if isinstance(v, dict):
+                d = mech.setdefault(k, {})
+                for kk, vv in v.items():
+                    d[kk] = d.get(kk, 0) + vv
+            else:
+                mech[k] = mech.get(k, 0) + v
+        big = driving & (res.smoothed_error > 1e-3)
         per[rec.subject] = {"cycles": rep["cycles"], "driving_fraction": float(driving.mean()),
                             "rcm_max_m": float(res.rcm_error.max()),
                             "tip_max_m": float(res.tip_error.max()),
                             "joint_limit_violations": rep["joint_limit_violations"],
-                            "faults": rep["faults"]}
+                            "faults": rep["faults"],
+                            "command_tracking_error_mm": rep["command_tracking_error_mm"],
+                            "command_tracking_error_smoothed_mm":
+                                rep["command_tracking_error_smoothed_mm"],
+                            "roll_error_deg": rep["roll_error_deg"],
+                            "saturated_fraction": rep["saturated_fraction"],
+                            "mapping_shifts": rep["mapping_shifts"],
+                            "unreachable_cycles": int(unreach.sum()),
+                            "mechanisms": rep["mechanisms"],
+                            "causes_over_1mm": _causes(pipe, res, big)}
     # summarize() takes ns and a scale; pass metres with scale 1e3 -> mm
     to_mm = lambda x: summarize(np.concatenate(x), scale=1e3, unit="mm").as_dict()  # noqa: E731
+    cat = np.concatenate
+    ok = cat(reach_ok)
+    against = tracking_summary(cat(raw), cat(roll_r), cat(sm), cat(roll_s), cat(roll_ik),
+                               drive_n, sat_n, shifts, mech)
+    reachable = tracking_summary(cat(raw)[ok], cat(roll_r)[ok], cat(sm)[ok], cat(roll_s)[ok],
+                                 cat(roll_ik)[ok], drive_n, sat_n, shifts, mech)
+    against["reachable"] = {k: reachable[k] for k in (
+        "command_tracking_error_mm", "command_tracking_error_smoothed_mm", "roll_error_deg")}
+    against["reachable"]["cycles"] = int(ok.sum())
+    against["reachable"]["unreachable_cycles"] = int((~ok).sum())
+    against["tracking_definition"] = TRACKING_DEFINITION
+    box = rcm_reachability(quick)
     return {"rcm_error_mm": to_mm(rcm), "tip_error_mm": to_mm(tip),
             "joint_limit_violations": int(jl), "velocity_limit_violations": int(vl),
             "cycles": int(cycles), "subjects": len(per), "per_subject": per,
+            **against,
+            "rcm_reachable_fraction": box["fraction"],
+            "rcm_reachability": {k: box[k] for k in box if k != "misses"} | {
+                "misses": box["misses"][:50]},
             "replay": f"first {QUICK_REPLAY_S:g} s of subject01" if quick else "whole recordings"}

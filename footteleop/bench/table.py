@@ -137,6 +137,38 @@ def accuracy_lines(result: dict) -> list[str]:
         out.append(f"  joint-limit violations: {t['joint_limit_violations']} of {fmt(t['cycles'])} cycles "
                    f"(velocity-limit: {t['velocity_limit_violations']}); {t['subjects']} subject(s), "
                    f"{t['replay']}; paper: no robot, no figure")
+        out += tracking_operator_lines(t)
+
+
+def _p3(x: dict, unit: str) -> str:
+    return (f"p50 {fmt(x.get('p50'), 2)}, " if "p50" in x else "") + \
+        f"p99 {fmt(x.get('p99'), 2)}, max {fmt(x.get('max'), 2)} {unit}"
+
+
+def tracking_operator_lines(t: dict) -> list[str]:
+    """The tracking against the operator's command (teleop/tracking.py), when present."""
+    if "command_tracking_error_mm" not in t:
+        return []
+    r = t.get("reachable", {})
+    m = t.get("mechanisms", {})
+    out = ["  against the operator's command (driving cycles):",
+           f"    tip vs command law output (raw, incl. Ruckig lag): {_p3(t['command_tracking_error_mm'], 'mm')}",
+           f"    tip vs unclamped Ruckig trajectory of the command: "
+           f"{_p3(t['command_tracking_error_smoothed_mm'], 'mm')}"]
+    if r:
+        out.append(f"      ... where reachable ({fmt(r['cycles'])} cycles, {fmt(r['unreachable_cycles'])} not): "
+                   f"{_p3(r['command_tracking_error_smoothed_mm'], 'mm')}; roll {_p3(r['roll_error_deg'], 'deg')}")
+    out += [f"    roll vs the smoothed command: {_p3(t['roll_error_deg'], 'deg')}",
+            f"    saturated_fraction {100 * t['saturated_fraction']:.3f} %, mapping_shifts "
+            f"{t['mapping_shifts']}; mechanisms: " + ", ".join(
+                f"{k} {v}" if not isinstance(v, dict) else f"{k} " + "/".join(str(x) for x in v.values())
+                for k, v in m.items())]
+    if "rcm_reachable_fraction" in t:
+        rr = t.get("rcm_reachability", {})
+        out.append(f"  rcm_reachable_fraction: {100 * t['rcm_reachable_fraction']:.2f} % of {rr.get('n')} "
+                   f"samples of the [rcm] box (RCM <= 0.5 mm, tip <= 1 mm, roll <= 2 deg, joints in "
+                   f"limits; figure {rr.get('figure', '-')})")
+    return out
     return out
 
 
@@ -230,6 +262,19 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
             x = t[key]
             out.append(f"| {label} | {_mm(x['median'])} | {_mm(x['p99'])} | {_mm(x['max'])} |")
         out.append(f"| joint-limit violations (cycles) | {t['joint_limit_violations']} | | |")
+        if "command_tracking_error_mm" in t:
+            r = t.get("reachable", {})
+            for x, label in ((t["command_tracking_error_mm"], "tip vs the operator's command (raw: incl. Ruckig's lag)"),
+                             (t["command_tracking_error_smoothed_mm"], "tip vs the command's unclamped Ruckig trajectory"),
+                             (r.get("command_tracking_error_smoothed_mm"), "... where that is reachable")):
+                if x:
+                    out.append(f"| {label} | {_mm(x['p50'])} | {_mm(x['p99'])} | {_mm(x['max'])} |")
+            ro = t["roll_error_deg"]
+            out.append(f"| roll error vs the smoothed command | | {ro['p99']:.2f} deg | {ro['max']:.1f} deg |")
+            out.append(f"| saturated cycles (of driving) / mapping shifts | {100 * t['saturated_fraction']:.3f} % "
+                       f"| {t['mapping_shifts']} | |")
+            if "rcm_reachable_fraction" in t:
+                out.append(f"| [rcm] box reachable (sampled) | {100 * t['rcm_reachable_fraction']:.2f} % | | |")
     gs = lat["goals"]
     met = [g for g in gs if g["met"]]
     missed = [g for g in gs if g["met"] is False]

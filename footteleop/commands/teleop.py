@@ -110,6 +110,13 @@ def run(args) -> int:
         if server is not None:
             server.stop()
     report["mapping"] = model_desc
+    # against the operator's command, at the top level (teleop/tracking.py; the pipeline's
+    # distributions cover its last TIMING_RING cycles)
+    pr = report.get("pipeline") or {}
+    for k in ("command_tracking_error_mm", "command_tracking_error_smoothed_mm", "roll_error_deg",
+              "saturated_fraction", "mapping_shifts", "mechanisms", "tracking_definition"):
+        if k in pr:
+            report[k] = pr[k]
     if report["recording"] is not None and recorder is not None:
         report["recording"]["samples"] = recorder.count
     lat = report["latency_us"]

@@ -5,6 +5,13 @@ over all arms (max of the per-arm max and p99, sum of the counts); ``per_arm`` h
 RCM error: distance from the trocar to the shaft line; tracking error: tip to the cycle's
 (smoothed) target tip; both as RcmIK reports them, at the cycle's input q (m, reported in mm).
 A joint-limit violation is a cycle whose commanded q leaves the URDF box [q_min, q_max].
+
+The foot arm also records the tracking against the operator's command (teleop/tracking.py,
+``ArmStats.record_command``): ``command_tracking_error_mm`` (tip vs the command law's output),
+``command_tracking_error_smoothed_mm`` and ``roll_error_deg`` (vs its unclamped Ruckig
+trajectory), over driving cycles, and ``saturated_fraction`` (driving cycles in which the
+reference was held at what the arm reaches); the demo puts them at the report's top level with
+the pipeline's ``mapping_shifts`` and mechanism counts.
 """
 
 from __future__ import annotations
@@ -48,6 +55,15 @@ class ArmStats:
         self.q_last = self.q_home.copy()
         self.excursion = np.zeros(len(self.q_home))   # max |q_i - q_home_i| so far, rad
         self._d = np.zeros(len(self.q_home))
+        self._n_alloc = n
+        self.cmd = None            # (n, 5): e_raw, e_smoothed (m), roll_smoothed (rad), driving, saturated
+
+    def record_command(self, k: int, o) -> None:
+        """Keep the pipeline's CycleOutput ``o`` errors against the operator's command."""
+        if self.cmd is None:
+            self.cmd = np.zeros((self._n_alloc, 5))
+        self.cmd[k] = (o.command_error, o.smoothed_error, o.smoothed_roll_error, not o.reason,
+                       bool(o.saturated.any()))
 
     def record(self, k: int, rcm_error: float, tip_error: float, q: np.ndarray, step_s: float):
         self.rcm[k], self.tip[k], self.step_s[k] = rcm_error, tip_error, step_s
@@ -59,9 +75,24 @@ class ArmStats:
         np.maximum(self.excursion, self._d, out=self.excursion)
         self.n = k + 1
 
+    def command_summary(self) -> dict:
+        """The keys against the operator (empty unless ``record_command`` was called)."""
+        if self.cmd is None:
+            return {}
+        c = self.cmd[:self.n]
+        d = c[:, 3] > 0
+        p3 = lambda x, s: ({"p50": None, "p99": None, "max": None} if x.size == 0 else   # noqa: E731
+                           {"p50": float(np.percentile(x, 50) * s),
+                            "p99": float(np.percentile(x, 99) * s), "max": float(x.max() * s)})
+        ro = p3(c[d, 2][~np.isnan(c[d, 2])], 180.0 / np.pi)
+        return {"command_tracking_error_mm": p3(c[d, 0], 1e3),
+                "command_tracking_error_smoothed_mm": p3(c[d, 1][~np.isnan(c[d, 1])], 1e3),
+                "roll_error_deg": {"p99": ro["p99"], "max": ro["max"]},
+                "saturated_fraction": float(c[d, 4].mean()) if d.any() else 0.0}
+
     def summary(self) -> dict:
         n = self.n
-        return {
+        return {**self.command_summary(),
             "role": self.role,
             "rcm_error_mm": percentiles(self.rcm[:n], 1e3),
             "tracking_error_mm": percentiles(self.tip[:n], 1e3),

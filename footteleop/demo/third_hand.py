@@ -222,6 +222,7 @@ class ThirdHand:
                     driving += 1
                 c1 = perf()
                 foot.record(k, o.rcm_error, o.tip_error, o.q, c1 - c0)
+                foot.record_command(k, o)
                 poses = self.hands.poses(t - ts[0])
                 for h, st, zero in hands:
                     a = perf()
@@ -282,6 +283,11 @@ class ThirdHand:
             "rcm_error_mm": worst(per_arm, "rcm_error_mm"),
             "tracking_error_mm": worst(per_arm, "tracking_error_mm"),
             "joint_limit_violations": int(sum(a["joint_limit_violations"] for a in per_arm.values())),
+            # the foot arm against the operator's command (demo/report.py, teleop/tracking.py)
+            **{k: per_arm[self.foot.name][k] for k in (
+                "command_tracking_error_mm", "command_tracking_error_smoothed_mm",
+                "roll_error_deg", "saturated_fraction") if k in per_arm[self.foot.name]},
+            "mapping_shifts": pr["mapping_shifts"], "mechanisms": pr["mechanisms"],
             "cycle_us": timing(cycle),
             "wall_s": float(wall),
             "max_lag_ms": float(lag_max * 1e3) if self.opts.speed > 0 else None,

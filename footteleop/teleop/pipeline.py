@@ -49,7 +49,8 @@ class CycleOutput:
     cycle (teleop/saturation.py). command_error, command_roll_error: m, rad, the tool tip FK(q)
     vs the operator's command r_target; smoothed_error, smoothed_roll_error: vs the unclamped
     Ruckig trajectory of r_target (teleop/tracking.py; NaN without the shadow smoother).
-    roll_error: rad, the IK's (input q vs r).
+    roll_error: rad, the IK's (input q vs r). ik_scale: the IK's singularity slow-down factor.
+    r_smoothed: (4,) the unclamped Ruckig trajectory of r_target (the shadow; NaN without it).
     """
 
     t: float
@@ -73,6 +74,8 @@ class CycleOutput:
     smoothed_error: float = 0.0
     smoothed_roll_error: float = 0.0
     roll_error: float = 0.0
+    ik_scale: float = 1.0
+    r_smoothed: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
 
 
 @dataclass
@@ -169,6 +172,8 @@ class Pipeline:
                                self.command.out.isometric, self.command.out.rate_mode)
         self.out.faults = self.guard.faults
         self.out.saturated = self.saturation.saturated
+        if shadow is not None:
+            self.out.r_smoothed = shadow.position
         self._limits_l = (self.q_min.tolist(), self.q_max.tolist(), self.qd_step.tolist())
         law = self.command.law
         self._law_lim = list(zip(law.lo.tolist(), law.hi.tolist()))
@@ -282,6 +287,7 @@ class Pipeline:
             out.command_error, out.command_roll_error = e_raw, roll_raw
             out.smoothed_error, out.smoothed_roll_error = e_s, roll_s
             out.roll_error = res.roll_error
+            out.ik_scale = res.scale
             self._snap = None
         self.cycles += 1
         k = self._ring_pos
@@ -441,7 +447,7 @@ class Pipeline:
 class RunResult:
     """Per-cycle arrays of a replay: t, q, dq, r_target, r, dr, rcm_error, tip_error (m),
     saturated (n, 4) bool, command_error, smoothed_error (m), command_roll_error,
-    smoothed_roll_error, roll_error (rad), hold (bool), reason (str), fresh (bool: a new sample
+    smoothed_roll_error, roll_error (rad), ik_scale, r_smoothed (n, 4), hold (bool), reason (str), fresh (bool: a new sample
     arrived), cycle_s (s, the step's perf_counter time), plus ``report`` (over every cycle of
     the run)."""
 
@@ -457,6 +463,8 @@ class RunResult:
         r.command_error, r.command_roll_error = np.zeros(n), np.zeros(n)
         r.smoothed_error, r.smoothed_roll_error = np.zeros(n), np.zeros(n)
         r.roll_error = np.zeros(n)
+        r.ik_scale = np.zeros(n)
+        r.r_smoothed = np.zeros((n, 4))
         r.hold = np.zeros(n, bool)
         r.reason = np.empty(n, object)
         r.fresh = np.zeros(n, bool)
@@ -473,6 +481,8 @@ class RunResult:
         self.command_error[k], self.command_roll_error[k] = o.command_error, o.command_roll_error
         self.smoothed_error[k], self.smoothed_roll_error[k] = o.smoothed_error, o.smoothed_roll_error
         self.roll_error[k] = o.roll_error
+        self.ik_scale[k] = o.ik_scale
+        self.r_smoothed[k] = o.r_smoothed
         self.hold[k], self.reason[k], self.fresh[k] = o.hold, o.reason, fresh
 
 
