@@ -14,8 +14,9 @@ HELP = "simulate virtual subjects through the paper's protocol (synthetic record
 
 def configure(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--cohort", action="store_true",
-                   help="regenerate subject01.csv ... subject10.csv (bit for bit the shipped files)")
+    g.add_argument("--cohort", nargs="?", const="v1", choices=("v1", "v2"),
+                   help="regenerate subject01.csv ... subject10.csv of cohort v1 (default) or v2 "
+                        "(bit for bit the shipped files)")
     g.add_argument("--subject-seed", type=int, metavar="N", help="a new subject drawn with seed N")
     g.add_argument("--params", metavar="JSON", help="a subject from a SubjectParams JSON file")
     p.add_argument("--out", required=True, metavar="PATH",
@@ -31,7 +32,13 @@ def run(args) -> int:
     if args.cohort:
         if out.exists() and not out.is_dir():
             raise FootTeleopError(f"{out}: --cohort needs a folder for --out")
-        for path in write_cohort(out):
+        if args.cohort == "v2":
+            from ..subjects.v2 import write_cohort_v2
+
+            paths = write_cohort_v2(out)
+        else:
+            paths = write_cohort(out)
+        for path in paths:
             print(f"wrote {path} (synthetic)", file=sys.stderr)
         return 0
     if args.params:
