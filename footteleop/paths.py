@@ -12,16 +12,37 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 SUBJECTS_DIR = PACKAGE_DIR / "data" / "subjects"
 
 
-def robots_dir() -> Path:
-    """The robots/ folder: $FOOTTELEOP_ROBOTS, else next to the package (editable install)."""
+#: The wheel's copy of the repo's robots/ (made at build time by setup.py).
+INSTALLED_ROBOTS = PACKAGE_DIR / "data" / "robots"
+#: An editable install (a clone): the repo's own robots/, the source of truth.
+REPO_ROBOTS = PACKAGE_DIR.parent / "robots"
+
+
+def robots_candidates() -> list[tuple[Path, str]]:
+    """Where robots/ is looked for, in order, with why: ``$FOOTTELEOP_ROBOTS``, ``./robots`` of
+    the current folder, the installed copy (a wheel's ``footteleop/data/robots``, or in an
+    editable install the repo's ``robots/``)."""
+    out = []
     env = os.environ.get("FOOTTELEOP_ROBOTS")
-    path = Path(env) if env else PACKAGE_DIR.parent / "robots"
-    if not path.is_dir():
-        raise ConfigError(
-            f"robots folder not found at {path}: install from a clone with 'pip install -e .' "
-            "or set FOOTTELEOP_ROBOTS to the repo's robots/ folder"
-        )
-    return path
+    if env:
+        out.append((Path(env), "$FOOTTELEOP_ROBOTS"))
+        return out          # an explicit choice: no silent fallback when it is wrong
+    out.append((Path.cwd() / "robots", "./robots"))
+    out.append((INSTALLED_ROBOTS if INSTALLED_ROBOTS.is_dir() else REPO_ROBOTS, "installed copy"))
+    return out
+
+
+def robots_dir() -> Path:
+    """The robots/ folder: the first of :func:`robots_candidates` that is a folder."""
+    cands = robots_candidates()
+    for path, _ in cands:
+        if path.is_dir():
+            return path
+    where = ", ".join(f"{why} {path}" for path, why in cands)
+    raise ConfigError(
+        f"robots folder not found (looked at {where}): set FOOTTELEOP_ROBOTS to a folder with "
+        "scene.toml, teleop.toml and foot_interface.toml, or reinstall footteleop"
+    )
 
 
 def robot_file(name: str) -> Path:

@@ -27,7 +27,8 @@ def test_uri_dispatch():
     assert isinstance(open_input("udp://127.0.0.1:0"), UdpSource)
     s = open_input("serial:///dev/ttyUSB0?baud=115200&format=binary")
     assert isinstance(s, SerialSource) and (s.port, s.baud, s.format) == ("/dev/ttyUSB0", 115200, "binary")
-    assert open_input("udp://:9999").host == "127.0.0.1"       # loopback unless told otherwise
+    with pytest.raises(InputError, match="no host"):             # strict: udp://HOST:PORT
+        open_input("udp://:9999")
     assert open_input("serial:///dev/ttyX", format="binary").format == "binary"   # kwargs override
 
 

@@ -35,10 +35,9 @@ def open_sink(to: str, rate: float, fmt: str | None = None, link=None):
         return sinks.PtySink(fmt or q.get("format", "binary"), link or q.get("link"))
     scheme, netloc, path, q = _parse_target(to)
     if scheme == "udp":
-        from urllib.parse import urlsplit
+        from .uri import udp_address
 
-        u = urlsplit(to)
-        return sinks.UdpSink(u.hostname or "127.0.0.1", u.port or 9870)
+        return sinks.UdpSink(*udp_address(to))
     if scheme == "serial":
         return sinks.SerialSink(path or netloc, int(q.get("baud", 921600)),
                                 fmt or q.get("format", "binary"))

@@ -29,17 +29,35 @@ DEFAULT_MAPPING = "ridge"
 ALIASES = {"ours": DEFAULT_MAPPING, "default": DEFAULT_MAPPING}
 
 
+def _registered() -> dict:
+    """name -> Plugin: MAPPINGS plus the ``footteleop.mappings`` entry points (plugins)."""
+    from ..registry import MAPPINGS as GROUP, plugins
+
+    return plugins(GROUP, MAPPINGS)
+
+
 def resolve_name(name: str) -> str:
     name = ALIASES.get(name, name)
-    if name not in MAPPINGS:
-        raise ModelError(f"unknown mapping {name!r}: use one of {', '.join(MAPPINGS)} "
+    if name not in MAPPINGS and name not in _registered():
+        raise ModelError(f"unknown mapping {name!r}: use one of {', '.join(_registered())} "
                          f"(or {', '.join(ALIASES)})")
     return name
 
 
+def mapping_class(name: str) -> type[Mapping]:
+    """The class of mapping ``name`` (built-in, alias or plugin); ModelError if unknown."""
+    name = resolve_name(name)
+    if name in MAPPINGS:
+        return MAPPINGS[name]
+    cls = _registered()[name].load()
+    if not (isinstance(cls, type) and issubclass(cls, Mapping)):
+        raise ModelError(f"mapping plugin {name!r} is {cls!r}, not a footteleop Mapping subclass")
+    return cls
+
+
 def fit_mapping(name: str, calibration, device=None) -> Mapping:
     """A fitted mapping of method ``name`` on the calibration recording (its single1 block)."""
-    return MAPPINGS[resolve_name(name)]().fit(calibration, device)
+    return mapping_class(name)().fit(calibration, device)
 
 
 def load_model(path: str | os.PathLike) -> Mapping:
@@ -57,10 +75,10 @@ def load_model(path: str | os.PathLike) -> Mapping:
     if not isinstance(d, dict) or d.get("format") != "footteleop-mapping":
         raise ModelError(f"{path}: not a footteleop mapping model (no format field)")
     method = d.get("method")
-    if method not in MAPPINGS:
+    if not isinstance(method, str) or (method not in MAPPINGS and method not in _registered()):
         raise ModelError(f"{path}: unknown mapping method {method!r}")
-    return MAPPINGS[method].from_dict(d, str(path))
+    return mapping_class(method).from_dict(d, str(path))
 
 
 __all__ = ["Mapping", "MAPPINGS", "DEFAULT_MAPPING", "ALIASES", "fit_mapping", "load_model",
-           "resolve_name", "default_zero_band", "KinematicMapping", "ICAMapping", "RidgeMapping"]
+           "resolve_name", "mapping_class", "default_zero_band", "KinematicMapping", "ICAMapping", "RidgeMapping"]
