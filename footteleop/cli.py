@@ -13,6 +13,19 @@ import sys
 
 from .errors import FootTeleopError
 
+#: what ``footteleop --help`` opens with: what the tool does for its user
+DESCRIPTION = (
+    "Drive a surgical instrument on a simulated robot arm with your foot: footteleop reads a "
+    "4-DOF force-sensing foot interface (live, or a recording), turns a subject's eight "
+    "load-cell forces into instrument motion about a remote centre of motion, and shows it in "
+    "a 3-D viewer. Start with 'footteleop evaluate subject09.csv' (a shipped, synthetic "
+    "subject) or 'footteleop teleop --input replay:subject09.csv'.")
+EPILOG = ("Errors end with one line 'footteleop: error: ...' and exit code 2; Ctrl-C with exit "
+          "code 130. Configuration: the robots/ folder ($FOOTTELEOP_ROBOTS, else ./robots, else "
+          "the installed copy). Docs: README.md and docs/.")
+#: exit code of every command interrupted by Ctrl-C (SIGINT) or SIGTERM (128 + SIGINT)
+EXIT_INTERRUPTED = 130
+
 COMMANDS: dict[str, str] = {
     "simulate": "footteleop.commands.simulate",
     "evaluate": "footteleop.commands.evaluate",
@@ -35,7 +48,7 @@ def _load(name: str):
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="footteleop", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="footteleop", description=DESCRIPTION, epilog=EPILOG)
     from . import __version__
 
     parser.add_argument("--version", action="version", version=f"footteleop {__version__}")
@@ -53,8 +66,22 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def restore_sigint() -> None:
+    """Make Ctrl-C / ``kill -INT`` interrupt again when SIGINT arrived ignored: a shell starts
+    background jobs (``cmd &`` in a script) with SIGINT set to SIG_IGN, and a teleop or a
+    benchmark must still stop on it (exit 130, report written)."""
+    import signal
+
+    try:
+        if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+    except ValueError:      # not the main thread (embedded use): leave it alone
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    restore_sigint()
     first = next((a for a in argv if not a.startswith("-")), None)
     parser = build_parser(first if first in COMMANDS else None)
     args = parser.parse_args(argv)
@@ -71,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         print("footteleop: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         return 0
 

@@ -60,3 +60,7 @@ class BrowserError(ViewerError):
 
 class CalibrationError(FootTeleopError):
     """The calibration session could not complete (stream ended, stalled, or too few movements)."""
+
+
+class OutputError(FootTeleopError):
+    """An output path (--json, --report, --record, --figures, --out) cannot be written."""

@@ -102,7 +102,7 @@ def test_cli_ctrl_c_writes_report(tmp_path, forces):
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=30)
     em.stop()
-    assert p.returncode == 0, err
+    assert p.returncode == 130, err                     # one convention: interrupted -> 130
     rep = json.loads((tmp_path / "r.json").read_text())
     assert rep["loop"]["ended"] == "interrupted"
     assert rep["recording"]["samples"] == len(read_recording(tmp_path / "rec.csv"))

@@ -111,6 +111,14 @@ def _pm(v) -> str:
     return "-" if v is None else f"{v[0]:.0f} +- {v[1]:.0f}"
 
 
+def _msd(v: dict, digits: int) -> str:
+    """"mean +- sd", or "mean (n=1)" when there is no spread to show (never "+- nan")."""
+    sd = v.get("sd")
+    if sd is None or sd != sd:
+        return f"{v['mean']:.{digits}f} (n={v.get('n_subjects', 1)})"
+    return f"{v['mean']:.{digits}f} +- {sd:.{digits}f}"
+
+
 def accuracy_lines(result: dict) -> list[str]:
     out = [f"footteleop bench accuracy{' --quick' if result.get('quick') else ''}",
            *machine_lines(result["machine"]), "", "direction identification accuracy (%), mean +- sd over the cohort:"]
@@ -124,7 +132,7 @@ def accuracy_lines(result: dict) -> list[str]:
         body = []
         for method, sets in d["methods"].items():
             for s, v in sets.items():
-                body.append([method, s, f"{v['mean']:.1f} +- {v['sd']:.1f}", _pm(paper.get(method, {}).get(s)),
+                body.append([method, s, _msd(v, 1), _pm(paper.get(method, {}).get(s)),
                              fmt(v.get("n_subjects"))])
         out += ["  " + x for x in grid(["method", "data set", "ours", "paper", "subjects"], body)]
     out += ["", "tracking over the replays (live pipeline):"]
@@ -218,7 +226,7 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
                 + " | ".join(f"{s}: here / paper" for s in sets) + " |", "|---" * (len(sets) + 1) + "|"]
         for method, by_set in d["methods"].items():
             label = f"{method} (ours, default)" if method == d.get("default") else method
-            cells = [f"{x['mean']:.0f} +- {x['sd']:.0f} / {_pm(paper.get(method, {}).get(s))}"
+            cells = [f"{_msd(x, 0)} / {_pm(paper.get(method, {}).get(s))}"
                      for s, x in by_set.items()]
             out.append(f"| {label} | " + " | ".join(cells) + " |")
     t = acc.get("tracking", {})

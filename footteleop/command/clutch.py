@@ -42,6 +42,7 @@ class Clutch:
 
     def reset(self) -> None:
         self.engaged = False
+        self._lost = False          # an outer watchdog reported a loss (lose_input)
         self._auto = self.start_engaged
         self.reason = "disengaged"
         self._relatch = True
@@ -56,10 +57,27 @@ class Clutch:
         if not self.engaged:
             self.engages += 1
         self.engaged = True
+        self._lost = False
         return True
 
     def disengage(self) -> None:
         self.engaged = False
+
+    def supervise(self) -> None:
+        """An outer watchdog (the live loop's) supervises the stream from now on: this clutch's
+        own input timeout is switched off, and each of the outer one's trips is reported with
+        :meth:`lose_input`, so ``holds["input_loss"]`` counts exactly those trips."""
+        self.timeout = float("inf")
+        self.watchdog.timeout = float("inf")
+
+    def lose_input(self) -> None:
+        """The outer watchdog tripped: hold for ``input_loss`` (counted once per call), latched
+        until :meth:`engage`."""
+        self.engaged = False
+        self._lost = True
+        self.holds["input_loss"] += 1
+        self.reason = "input_loss"
+        self._relatch = True
 
     @property
     def input_lost(self) -> bool:
@@ -74,7 +92,7 @@ class Clutch:
                 self.engage()
         lost = self.watchdog.check(t)
         if not self.engaged:
-            reason = "disengaged"
+            reason = "input_loss" if self._lost else "disengaged"
         elif lost:
             reason = "input_loss"
         elif fault or (self.reason == "fault" and not fresh):

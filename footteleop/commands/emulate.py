@@ -65,15 +65,20 @@ def run(args) -> int:
         print(em.path, flush=True)
         if args.link:
             print(args.link, flush=True)
+    interrupted = False
     try:
         while not em.wait(0.5):
             pass
     except KeyboardInterrupt:
-        pass
+        interrupted = True
     finally:
         em.stop()
     print(f"emulate: sent {em.sent}, dropped {em.dropped} (receiver not draining), "
           f"pacing slips {em.slips}", file=sys.stderr)
+    if interrupted:
+        from ..cli import EXIT_INTERRUPTED
+
+        return EXIT_INTERRUPTED
     return 0
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
+import sys
 
 HELP = "fit the mappings on a recording's single1 block and report direction accuracy (sets 1-3)"
 
@@ -30,15 +30,19 @@ def run(args) -> int:
     from ..device import FootInterface
     from ..errors import RecordingError
     from ..mapping import DEFAULT_MAPPING, MAPPINGS, resolve_name
+    from ..outputs import output_file
     from ..recording import read_recording
 
+    out = output_file(args.json, "--json") if args.json else None   # before the work
     rec = read_recording(args.recording)
     if not rec.labelled or "single1" not in set(rec.block):
         raise RecordingError(f"{rec.path}: needs a labelled protocol recording with a single1 block")
     methods = [resolve_name(args.method)] if args.method else list(MAPPINGS)
     res, models = evaluate_recording(rec, methods, FootInterface.default(), args.normalise)
     tag = "synthetic data" if rec.synthetic else "recorded data"
-    print(f"subject {rec.subject} ({tag}); fit on single1; default mapping: {DEFAULT_MAPPING} (ours)")
+    which = (f"method {methods[0]}" if args.method
+             else f"every method; default mapping: {DEFAULT_MAPPING} (ours)")
+    print(f"subject {rec.subject} ({tag}); fit on single1; {which}")
     print(f"{'method':<10} {'set1':>6} {'set2':>6} {'set3':>6}")
     for m, r in res.items():
         print(f"{m:<10} " + " ".join(f"{100 * r.get(s, float('nan')):5.1f}%" for s in ("set1", "set2", "set3")))
@@ -48,5 +52,6 @@ def run(args) -> int:
         doc = {"subject": rec.subject, "default": DEFAULT_MAPPING, "synthetic": rec.synthetic,
                "normalise": args.normalise, "methods": res,
                "warnings": {m: models[m].warnings for m in models}}
-        Path(args.json).write_text(json.dumps(doc, indent=1) + "\n")
+        out.write_text(json.dumps(doc, indent=1) + "\n")
+        print(f"evaluate: wrote {out}", file=sys.stderr)
     return 0

@@ -32,8 +32,12 @@ def _progress(i: int, n: int, label: str) -> None:
 def run(args) -> int:
     from ..mapping import MAPPINGS
     from ..mapping.cohort import cohort_accuracy, cohort_files
+    from ..outputs import output_dir, output_file
     from ..paths import SUBJECTS_DIR
 
+    # outputs first: a bad path fails now, not after the whole cohort
+    out_json = output_file(args.json, "--json") if args.json else None
+    out_fig = output_dir(args.figures, "--figures") if args.figures else None
     folder = Path(args.dir) if args.dir else SUBJECTS_DIR
     files = cohort_files(folder)
     res = cohort_accuracy(files, progress=_progress, details=True)
@@ -51,7 +55,7 @@ def run(args) -> int:
         for s in SETS:
             r = doc["methods"][m][s]
             pp = PAPER.get(m, {}).get(s)
-            row.append(f"{100 * r['mean']:6.1f} +- {100 * r['sd']:4.1f} "
+            row.append(_mean_sd(r, doc["n_subjects"])
                        + (f"{pp[0]:5d} +- {pp[1]:3d}" if pp else f"{'-':>12}"))
         print(f"{m:<10} " + " ".join(row))
     print(f"ICA convergence warnings: {warns} (over {len(files)} subjects x 4 DOFs)")
@@ -62,11 +66,19 @@ def run(args) -> int:
     order = sorted(E, key=lambda c: -np.mean(E[c]))
     print("foot-path error, set 1 (kinematic, mm): "
           + ", ".join(f"{c} {1000 * np.mean(E[c]):.1f}" for c in order))
-    if args.json:
-        Path(args.json).write_text(json.dumps(doc, indent=1) + "\n")
-    if args.figures:
+    if out_json is not None:
+        out_json.write_text(json.dumps(doc, indent=1) + "\n")
+        print(f"wrote {out_json}", file=sys.stderr)
+    if out_fig is not None:
         from ..mapping.figures import write_figures
 
-        for p in write_figures(Path(args.figures), doc, res["by_code"], pe, res["keep"]):
+        for p in write_figures(out_fig, doc, res["by_code"], pe, res["keep"]):
             print(f"wrote {p}", file=sys.stderr)
     return 0
+
+
+def _mean_sd(r: dict, n: int) -> str:
+    """"mean +- sd" in %, or "mean (n=1)" where one subject has no spread (never "+- nan")."""
+    if n < 2 or r["sd"] != r["sd"]:
+        return f"{100 * r['mean']:6.1f}  (n={n}) "
+    return f"{100 * r['mean']:6.1f} +- {100 * r['sd']:4.1f} "

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import signal
 import sys
-from pathlib import Path
 
 from ..errors import InputError
 
@@ -63,6 +62,11 @@ def run(args) -> int:
         raise InputError(f"--duration must be > 0 s, got {args.duration}")
     if not args.watchdog_ms > 0:
         raise InputError(f"--watchdog-ms must be > 0, got {args.watchdog_ms}")
+    from ..outputs import output_file
+
+    # output paths first: a bad one fails now, not after the session
+    report_path = output_file(args.report, "--report") if args.report else None
+    record_path = output_file(args.record, "--record") if args.record else None
     device = FootInterface.default()
     src = open_input(args.input)
     rate = args.input_rate or guess_input_rate(src)
@@ -92,7 +96,7 @@ def run(args) -> int:
                         "clock": "device time, s (unwrapped)", "live": "true"}
                 if model_desc.get("synthetic") or args.input.startswith("sim:"):
                     meta["synthetic"] = "true"
-                recorder = LiveRecorder(args.record, meta)
+                recorder = LiveRecorder(record_path, meta)
             loop = LiveLoop(src, pipeline, cfg, recorder=recorder, send_time=send_time,
                             keys=keys, viewer=viewer, input_rate_hz=rate, device=device)
             print(f"teleop: {args.input} at {rate:g} Hz, control {loop.rate_hz:g} Hz, mapping "
@@ -117,10 +121,16 @@ def run(args) -> int:
     print(f"teleop: {report['loop']['ended']}: received {inp['received']}, rejected "
           f"{inp['rejected']}, lost {inp['lost']}, watchdog trips {report['watchdog_trips']}, "
           f"latency p50 {_f(lat['p50'])} us p99 {_f(lat['p99'])} us", file=sys.stderr)
-    if args.report:
-        path = Path(args.report)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(report, indent=1, default=_json) + "\n")
+    if recorder is not None:
+        print(f"teleop: wrote recording {recorder.path} ({recorder.count} samples)",
+              file=sys.stderr)
+    if report_path is not None:
+        report_path.write_text(json.dumps(report, indent=1, default=_json) + "\n")
+        print(f"teleop: wrote report {report_path}", file=sys.stderr)
+    if report["loop"]["ended"] == "interrupted":
+        from ..cli import EXIT_INTERRUPTED
+
+        return EXIT_INTERRUPTED         # Ctrl-C / SIGTERM: the report is written, exit 130
     return 0
 
 

@@ -62,6 +62,11 @@ def main(argv=None) -> int:
             raise ConfigError("--screenshot needs the viewer: drop --no-viewer")
         if not 0 < args.viewer_rate <= 60.0:   # footteleop.viewer.thread.MAX_RATE_HZ
             raise ConfigError(f"--viewer-rate {args.viewer_rate:g}: must be in (0, 60] Hz")
+        from ..outputs import output_file
+
+        for flag, path in (("--report", args.report), ("--screenshot", args.screenshot)):
+            if path:
+                output_file(path, flag)     # before the replay, not after it
         from .third_hand import DemoOptions, ThirdHand
 
         opts = DemoOptions(recording=args.replay, speed=args.speed, duration=args.duration,

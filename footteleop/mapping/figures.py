@@ -46,15 +46,18 @@ def write_figures(out: Path, doc: dict, by_code: dict, pe: dict, keep: dict) -> 
     fig.suptitle("Direction identification accuracy per subject and direction" + tag)
     paths.append(_save(fig, out / "accuracy_by_subject_direction.png", plt))
     # 2. foot-path error per direction
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.5))
+    # mm, as the console prints it; the figure title sits above the panel titles (no overlap)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8), layout="constrained")
     for ax, s in zip(axes, SETS):
         codes = SINGLE if s != "set3" else DIAGONAL
-        E = np.array([[pe[subj].get(s, {}).get(c, np.nan) for c in codes] for subj in pe]) * 100
-        ax.bar(range(len(codes)), np.nanmean(E, 0), yerr=np.nanstd(E, 0), capsize=2)
+        E = np.array([[pe[subj].get(s, {}).get(c, np.nan) for c in codes] for subj in pe]) * 1e3
+        sd = np.nanstd(E, 0) if len(E) > 1 else None        # one subject: no spread to draw
+        ax.bar(range(len(codes)), np.nanmean(E, 0), yerr=sd, capsize=2)
         ax.set_xticks(range(len(codes)), codes, fontsize=7)
-        ax.set_ylabel("E (cm)")
-        ax.set_title(f"foot-path error, {s}")
-    fig.suptitle("Foot-path error per direction, mean +- sd over subjects" + tag)
+        ax.set_ylabel("E (mm)")
+        ax.set_title(f"{s}", fontsize=10)
+    fig.suptitle(f"Foot-path error per direction (kinematic), mean +- sd over {len(pe)} "
+                 f"subject{'s' if len(pe) != 1 else ''}" + tag)
     paths.append(_save(fig, out / "foot_path_error.png", plt))
     # 3. x-y traces, kinematic vs ICA, three subjects (single1, F B L R)
     if keep:
@@ -94,7 +97,7 @@ def write_figures(out: Path, doc: dict, by_code: dict, pe: dict, keep: dict) -> 
             axes[0, j].legend(fontsize=7)
             axes[3, j].set_xlabel("t (s)")
         fig.suptitle(f"{subj}: four DOFs, kinematic (red) vs ICA (black)" + tag)
-        paths.append(_save(fig, out / "subject09_dofs.png", plt))
+        paths.append(_save(fig, out / f"{subj}_dofs.png", plt))    # named after who it shows
     return paths
 
 

@@ -228,6 +228,11 @@ class LiveLoop:
         from ..input import Watchdog
 
         self.watchdog = Watchdog(self.config.watchdog_timeout)
+        # one input watchdog: the pipeline's clutch counts this one's trips as its input_loss
+        # holds (report: holds.input_loss == watchdog_trips) instead of timing out on its own
+        self._clutch = getattr(getattr(pipeline, "command", None), "clutch", None)
+        if self._clutch is not None and hasattr(self._clutch, "supervise"):
+            self._clutch.supervise()
         self._requests: queue.SimpleQueue[str] = queue.SimpleQueue()
         self._stop = threading.Event()
         self.engaged = False
@@ -447,6 +452,8 @@ class LiveLoop:
             self._trips_seen = wd.trips
             self._back_since = None
             self._disengage()
+            if self._clutch is not None and hasattr(self._clutch, "lose_input"):
+                self._clutch.lose_input()
             self.alert(f"INPUT LOST: no valid sample for {wd.timeout * 1e3:.0f} ms, arm held; "
                        "re-engage (Enter/'c') once the stream is back")
         if self.keys is not None:
