@@ -15,9 +15,11 @@ It is built on :func:`footteleop.input.open_input` (the live source) and
 Ruckig, RCM IK). ``get_action`` runs the pipeline's control cycles (1 kHz, robots/teleop.toml)
 for the wall time since the previous call, giving each sample that arrived meanwhile to the
 cycle it arrived in (zero-order hold between samples, as ``Pipeline.run`` does): the arm moves
-at the same speed whatever rate you call it at. At most ``max_catch_up`` s are caught up per
-call; a longer pause jumps the control clock, which the pipeline's clutch sees as an input loss
-(the arm holds until :meth:`engage`), so call it at >= 10 Hz.
+at the same speed whatever rate you call it at. At most ``max_catch_up`` s (50 cycles, half the
+clutch's input timeout) run per call: a host too slow for the control rate makes the arm
+slower, not jumpy, and never trips the input watchdog. A pause longer than
+``max_pause`` (0.25 s) between calls holds the arm as an input loss would (latched until
+:meth:`engage`), so call it at >= 10 Hz.
 
 Action keys (SI; ``ACTION_UNITS`` lists them):
 
@@ -68,7 +70,11 @@ class FootTeleoperatorConfig:
     input_rate_hz: the device's sample rate (None: a replay's own, else 1000).
     tare_window: s of rest that :meth:`FootTeleoperator.calibrate` averages into f0.
     calibrate_timeout: s that calibrate waits for a rest window before giving up.
-    max_catch_up: s of control cycles one get_action may run (longer pauses jump the clock).
+    max_catch_up: s of control cycles one get_action runs at most (a slower caller, or a host
+    too slow for the control rate, makes the arm slower, never jumpy).
+    max_pause: s between two get_action calls beyond which the arm holds (``input_loss``,
+    latched until engage). max_samples: samples one get_action reads at most (the newest of
+    them drives each cycle; the rest are counted by the source).
     teleop_config: the pipeline's TOML (robots/teleop.toml).
     """
 
@@ -78,7 +84,9 @@ class FootTeleoperatorConfig:
     input_rate_hz: float | None = None
     tare_window: float = 0.5
     calibrate_timeout: float = 10.0
-    max_catch_up: float = 0.1
+    max_catch_up: float = 0.05
+    max_pause: float = 0.25
+    max_samples: int = 64
     teleop_config: str = "teleop.toml"
 
 
@@ -95,7 +103,8 @@ class FootTeleoperator:
         self.model_description: dict = {}
         self.f0: np.ndarray | None = None
         self._t0 = 0.0
-        self._t = 0.0                # control time of the last cycle, s since connect
+        self._t = 0.0                # control time of the last cycle, s (advances n dt a call)
+        self._wall = 0.0             # wall time of the last call, s since connect
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -140,7 +149,7 @@ class FootTeleoperator:
         src.connect()
         self.source = src
         self._t0 = time.perf_counter()
-        self._t = 0.0
+        self._t = self._wall = 0.0
         if calibrate:
             try:
                 self.calibrate()
@@ -175,8 +184,8 @@ class FootTeleoperator:
         model = self.pipeline.mapping.model
         if hasattr(model, "set_home"):
             model.set_home(self.f0)
-        self.pipeline.command.deadman.home[:] = self.f0
-        self._t = time.perf_counter() - self._t0      # no catch-up over the tare
+        self.pipeline.command.deadman.set_home(self.f0)   # foot off = back at this f0
+        self._wall = time.perf_counter() - self._t0   # no catch-up over the tare
 
     def disconnect(self) -> None:
         if self.source is not None:
@@ -215,26 +224,31 @@ class FootTeleoperator:
         """Run the control cycles due since the last call (see the module docstring) and return
         the last one's action (keys and units: ``ACTION_UNITS``)."""
         self._need_connected()
-        p = self.pipeline
+        p, c = self.pipeline, self.config
         dt = p.dt
         now = time.perf_counter() - self._t0
-        if now - self._t > self.config.max_catch_up:
-            self._t = now - self.config.max_catch_up      # the clock jumps: the clutch holds
-        n = max(1, int((now - self._t) / dt))
+        gap = now - self._wall
+        if gap > c.max_pause and p.command.clutch.engaged:
+            # nobody asked for an action for a while: hold, as after an input loss (latched
+            # until engage), rather than resume on whatever the foot did meanwhile
+            p.command.clutch.lose_input()
+        n = min(max(1, int(round(gap / dt))), max(1, int(round(c.max_catch_up / dt))))
         samples = []
-        while True:
+        while len(samples) < c.max_samples:     # a backlog beyond that waits for the next call
             s = self.source.read(timeout=0.0)
             if s is None:
                 break
             samples.append(s)
-        # cycle k (time t_k = _t + (k + 1) dt) gets the newest sample received by t_k
+        # each sample goes to the cycle of its arrival within this call's wall-time span
+        # (the newest wins); the control clock advances by n dt, never jumps
         arrive = {}
         for s in samples:
-            k = min(n - 1, max(0, int(np.ceil((s.t_host - self._t0 - self._t) / dt)) - 1))
-            arrive[k] = s.forces
+            frac = (s.t_host - self._t0 - self._wall) / gap if gap > 0 else 1.0
+            arrive[min(n - 1, max(0, int(frac * n)))] = s.forces
         for k in range(n):
-            out = p.step(arrive.get(k), self._t + (k + 1) * dt)
-        self._t += n * dt
+            self._t += dt
+            out = p.step(arrive.get(k), self._t)
+        self._wall = now
         return self._action(out, bool(samples))
 
     def _action(self, o, fresh: bool) -> dict:

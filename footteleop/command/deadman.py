@@ -34,6 +34,12 @@ class Deadman:
         self._home_l = self.home.tolist()
         self.reset()
 
+    def set_home(self, home) -> None:
+        """A new rest pretension f0 (8,) N (after a tare). Use this, not ``home[:] = ...``:
+        ``step`` compares against a float copy of it."""
+        self.home[:] = np.asarray(home, dtype=float)
+        self._home_l = self.home.tolist()
+
     def reset(self) -> None:
         self.foot_on = True
         self.trips = 0

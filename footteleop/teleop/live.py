@@ -406,8 +406,9 @@ class LiveLoop:
             if model is not None and hasattr(model, "set_home"):
                 model.set_home(f0)
             deadman = getattr(getattr(self.pipeline, "command", None), "deadman", None)
-            if deadman is not None:
-                deadman.home[:] = f0          # foot off = back at *this* rest pretension
+            if deadman is not None:           # foot off = back at *this* rest pretension
+                deadman.set_home(f0) if hasattr(deadman, "set_home") else deadman.home.__setitem__(
+                    slice(None), f0)
             self.tared = True
             self.tares += 1
             self.alert("tared (f0 from a %.1f s rest window); %s" % (
@@ -587,7 +588,9 @@ def model_for_input(uri: str, subject_model=None, mapping: str | None = None, de
     scheme, netloc, path, q = parse_uri(uri)
     name = mapping or DEFAULT_MAPPING
     rec = None
-    if scheme == "replay":
+    from ..input.xdf import is_xdf
+
+    if scheme == "replay" and not is_xdf(netloc + path):   # an XDF file has no protocol labels
         from ..recording import read_recording
 
         rec = read_recording(netloc + path)
