@@ -104,6 +104,11 @@ class LiveLoop:
         from ..input import Watchdog
 
         self.watchdog = Watchdog(self.config.watchdog_timeout)
+        # one input watchdog: the pipeline's clutch counts this one's trips as its input_loss
+        # holds (report: holds.input_loss == watchdog_trips) instead of timing out on its own
+        self._clutch = getattr(getattr(pipeline, "command", None), "clutch", None)
+        if self._clutch is not None and hasattr(self._clutch, "supervise"):
+            self._clutch.supervise()
         self._requests: queue.SimpleQueue[str] = queue.SimpleQueue()
         self._stop = threading.Event()
         self.engaged = False
@@ -316,8 +321,9 @@ class LiveLoop:
             if model is not None and hasattr(model, "set_home"):
                 model.set_home(f0)
             deadman = getattr(getattr(self.pipeline, "command", None), "deadman", None)
-            if deadman is not None:
-                deadman.home[:] = f0          # foot off = back at *this* rest pretension
+            if deadman is not None:           # foot off = back at *this* rest pretension
+                deadman.set_home(f0) if hasattr(deadman, "set_home") else deadman.home.__setitem__(
+                    slice(None), f0)
             self.tared = True
             self.tares += 1
             self.alert("tared (f0 from a %.1f s rest window); %s" % (
@@ -362,6 +368,8 @@ class LiveLoop:
             self._trips_seen = wd.trips
             self._back_since = None
             self._disengage()
+            if self._clutch is not None and hasattr(self._clutch, "lose_input"):
+                self._clutch.lose_input()
             self.alert(f"INPUT LOST: no valid sample for {wd.timeout * 1e3:.0f} ms, arm held; "
                        "re-engage (Enter/'c') once the stream is back")
         if self.keys is not None:

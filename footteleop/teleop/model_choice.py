@@ -49,7 +49,9 @@ def model_for_input(uri: str, subject_model=None, mapping: str | None = None, de
     scheme, netloc, path, q = parse_uri(uri)
     name = mapping or DEFAULT_MAPPING
     rec = None
-    if scheme == "replay":
+    from ..input.xdf import is_xdf
+
+    if scheme == "replay" and not is_xdf(netloc + path):   # an XDF file has no protocol labels
         from ..recording import read_recording
 
         rec = read_recording(netloc + path)
