@@ -9,11 +9,14 @@ from footteleop.input.base import Frame
 F = np.full(8, 5.6)
 
 
-def run(seqs, t_us=None):
+def run(seqs, t_us=None, t_host=None, sessions=None):
     stats = InputStats()
     tr = SequenceTracker(stats)
     t_us = [1000 * (s % 2**22) for s in seqs] if t_us is None else t_us
-    out = [tr.accept(Frame(s % 2**32, t % 2**32, F), 0.0) for s, t in zip(seqs, t_us)]
+    t_host = [0.0] * len(seqs) if t_host is None else t_host
+    sessions = [None] * len(seqs) if sessions is None else sessions
+    out = [tr.accept(Frame(s % 2**32, t % 2**32, F, b), h)
+           for s, t, h, b in zip(seqs, t_us, t_host, sessions)]
     return [s for s in out if s is not None], stats
 
 
@@ -40,10 +43,48 @@ def test_wraparound_of_seq_and_device_time():
     assert st.lost == 1 and st.rejected == 0
 
 
-def test_device_restart_resets_tracking():
-    out, st = run([500, 501, 502, 0, 1])
-    assert [s.seq for s in out] == [500, 501, 502, 0, 1]
-    assert st.restarts == 1 and st.lost == 0 and st.rejected == 0
+def test_backward_jump_without_a_signal_is_stale_not_a_restart():
+    # issue 14: old frames far behind used to be taken as a device restart and moved the arm
+    out, st = run([500, 501, 502, 0, 1, 100, 503])
+    assert [s.seq for s in out] == [500, 501, 502, 503]
+    assert st.restarts == 0 and st.stale == 3 and st.lost == 0
+    assert st.reasons == {"stale": 3}
+
+
+def test_device_restart_by_session_id():
+    out, st = run([500, 501, 502, 0, 1, 503, 2], sessions=[7, 7, 7, 8, 8, 7, 8])
+    assert [s.seq for s in out] == [500, 501, 502, 0, 1, 2]
+    assert st.restarts == 1 and st.lost == 0
+    assert st.reasons == {"stale": 1}              # a late frame of the retired session 7
+
+
+def test_device_restart_after_a_silence_longer_than_the_watchdog():
+    h = [0.0, 0.001, 0.002, 0.003 + 0.049, 0.003 + 0.051, 0.053]
+    out, st = run([500, 501, 502, 0, 0, 1], t_host=h)
+    assert [s.seq for s in out] == [500, 501, 502, 0, 1]     # the first 0 came within 49 ms
+    assert st.restarts == 1 and st.stale == 1 and st.lost == 0
+
+
+def test_time_jumps_refused():
+    seqs = [0, 1, 2, 3, 4, 5]
+    t = [0, 1000, 500, 2 * 10**9, 4000, 5000]                # back 0.5 ms; forward 2000 s
+    out, st = run(seqs, t, t_host=[0.001 * k for k in range(6)])
+    assert [s.seq for s in out] == [0, 1, 4, 5] and st.time_jumps == 2
+    assert st.reasons == {"time_jump": 2} and st.lost == 2     # 2, 3 never arrived valid
+    assert np.all(np.diff([s.t_device for s in out]) > 0)
+
+
+def test_implausible_forward_jump_not_counted_lost():
+    out, st = run([0, 1, 10**9, 2, 3], t_host=[0.0, 0.001, 0.002, 0.003, 0.004])
+    assert [s.seq for s in out] == [0, 1, 2, 3]
+    assert st.lost == 0 and st.reasons == {"seq_jump": 1}
+
+
+def test_arrival_rate_never_negative():
+    out, st = run(list(range(200)), t_host=[0.001 * k for k in range(200)])
+    assert abs(st.rate_hz - 1000.0) < 1e-6
+    _, st2 = run([5, 6, 0, 1], t_host=[0.0, 0.0, 0.0, 0.0])
+    assert st2.rate_hz is None                                 # no host time passed
 
 
 class FakeClock:

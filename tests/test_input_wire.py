@@ -167,7 +167,7 @@ def resign(d):
     (dgram()[:20], "bad_length"),
     (dgram() + b"\x00", "bad_length"),
     (b"XX" + dgram()[2:], "bad_magic"),
-    (resign(dgram()[:2] + b"\x02" + dgram()[3:]), "bad_version"),
+    (resign(dgram()[:2] + b"\x03" + dgram()[3:]), "bad_version"),
     (dgram()[:-1] + b"\x00", "bad_crc"),
     (dgram()[:20] + b"\x01" + dgram()[21:], "bad_crc"),
     (resign(b"FT\x01\x06" + dgram()[4:36] + b"\x00" * 4), "bad_channel_count"),

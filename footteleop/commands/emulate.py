@@ -37,6 +37,14 @@ def configure(p) -> None:
     p.add_argument("--loop", action="store_true", help="start over at the end of the recording")
     p.add_argument("--format", choices=("ascii", "binary"), default=None,
                    help="serial/pty framing (default binary)")
+    p.add_argument("--restart-after", type=float, default=None, metavar="S",
+                   help="simulate a device reboot after S s: seq and clock restart at 0 with a "
+                        "new session id (the host recognises the restart by it)")
+    p.add_argument("--restart-gap", type=float, default=0.0, metavar="S",
+                   help="with --restart-after: the reboot is silent this long (default 0)")
+    p.add_argument("--no-session", action="store_true",
+                   help="send version-1 frames without a session id (a restart is then "
+                        "accepted only after a silence longer than the host's watchdog)")
     p.add_argument("--link", metavar="PATH",
                    help="with --to pty: also create a symlink PATH to the pty (stable path)")
 
@@ -48,6 +56,10 @@ def run(args) -> int:
 
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"--duration must be > 0 s, got {args.duration}")
+    if args.restart_after is not None and not args.restart_after > 0:
+        raise InputError(f"--restart-after must be > 0 s, got {args.restart_after}")
+    if not args.restart_gap >= 0:
+        raise InputError(f"--restart-gap must be >= 0 s, got {args.restart_gap}")
     if args.sim:
         t, forces, _ = simulate_forces(args.sim, args.seed)
         what = f"virtual {args.sim} (synthetic)"
@@ -55,7 +67,9 @@ def run(args) -> int:
         t, forces = load_forces(args.replay)
         what = args.replay
     em = Emulator(t, forces, args.to, rate=args.rate, duration=args.duration, loop=args.loop,
-                  format=args.format, link=args.link)
+                  format=args.format, link=args.link,
+                  session=False if args.no_session else None,
+                  restart_after=args.restart_after, restart_gap=args.restart_gap)
     em.start()
     where = em.path or args.to
     print(f"emulate: {what} -> {where} at {args.rate:g} Hz"
@@ -73,7 +87,7 @@ def run(args) -> int:
     finally:
         em.stop()
     print(f"emulate: sent {em.sent}, dropped {em.dropped} (receiver not draining), "
-          f"pacing slips {em.slips}", file=sys.stderr)
+          f"pacing slips {em.slips}, restarts {em.restarts}", file=sys.stderr)
     return 0
 
 

@@ -8,8 +8,9 @@ Bad input never raises and never yields a sample: it is counted under a reason a
 from __future__ import annotations
 
 import abc
+import math
 import time
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,15 +39,23 @@ class Sample:
     forces: np.ndarray
 
 
+#: Arrival times kept for :attr:`InputStats.rate_hz` (the last this-many accepted samples).
+RATE_WINDOW = 1024
+
+
 @dataclass
 class InputStats:
     """What a source received and dropped.
 
     received: valid samples handed out. rejected: frames/lines/datagrams dropped, any reason.
-    lost: samples missing from sequence gaps (a late one that arrives is also counted reordered).
-    duplicated / reordered: sequence numbers seen before / older than the newest.
-    restarts: the device restarted its sequence (a big backward jump); tracking starts afresh.
-    reconnects: transport reopened after an unplug. reasons: rejected count by reason.
+    lost: samples missing from plausible sequence gaps (a late one that arrives is also counted
+    reordered). duplicated / reordered: sequence numbers seen before / older than the newest
+    (within the last 64). stale: older than that, not a restart (no new session id, no silence).
+    time_jumps: device time stamps that ran backwards or jumped forward implausibly (refused).
+    restarts: the device restarted (a new session id, or a backward jump after a silence longer
+    than the watchdog); tracking starts afresh. reconnects: transport reopened after an unplug.
+    reasons: rejected count by reason. rate_hz: accepted samples per second of host time over
+    the last RATE_WINDOW arrivals (never negative; None before two arrivals).
     """
 
     received: int = 0
@@ -54,44 +63,90 @@ class InputStats:
     lost: int = 0
     duplicated: int = 0
     reordered: int = 0
+    stale: int = 0
+    time_jumps: int = 0
     restarts: int = 0
     reconnects: int = 0
     reasons: Counter = field(default_factory=Counter)
+    arrivals: deque = field(default_factory=lambda: deque(maxlen=RATE_WINDOW), repr=False)
 
     def reject(self, reason: str, n: int = 1) -> None:
         self.rejected += n
         self.reasons[reason] += n
 
+    def arrived(self, t_host: float) -> None:
+        """An accepted sample arrived at host time ``t_host`` (s, perf_counter)."""
+        self.arrivals.append(t_host)
+
+    @property
+    def rate_hz(self) -> float | None:
+        """(n - 1) / (t_last - t_first) over the window of accepted arrival times (host clock,
+        monotonic: never negative). None while fewer than 2 arrivals or no time has passed."""
+        a = self.arrivals
+        if len(a) < 2:
+            return None
+        span = a[-1] - a[0]
+        return (len(a) - 1) / span if span > 0 else None
+
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in
-             ("received", "rejected", "lost", "duplicated", "reordered", "restarts", "reconnects")}
+             ("received", "rejected", "lost", "duplicated", "reordered", "stale", "time_jumps",
+              "restarts", "reconnects")}
         d["reasons"] = dict(self.reasons)
+        d["arrival_rate_hz"] = self.rate_hz
         return d
 
 
 @dataclass(frozen=True)
 class Frame:
-    """A decoded wire frame before sequence tracking: raw u32 seq and u32 device microseconds."""
+    """A decoded wire frame before sequence tracking: raw u32 seq and u32 device microseconds;
+    ``session``: the device's boot/session id (u32) when the format carries one, else None."""
 
     seq: int
     t_us: int
     forces: np.ndarray
+    session: int | None = None
+
+
+#: A silence (no accepted sample) this long lets the tracker re-anchor on any sequence number:
+#: the watchdog has held the arm by then (default: the live loop's 50 ms watchdog).
+RESTART_SILENCE = 0.050
+#: Device time may run ahead of host time by at most this (s) between accepted samples.
+MAX_TIME_JUMP = 1.0
+#: Forward sequence gaps larger than this many samples beyond what MAX_RATE_HZ allows in the
+#: elapsed host time are implausible ("seq_jump"): not counted as loss, refused.
+GAP_SLACK = 1000
+MAX_RATE_HZ = 20000.0
 
 
 class SequenceTracker:
-    """Turns decoded frames into samples: loss, duplicates, reordering, wrap-around, unwrapping.
+    """Turns decoded frames into samples: loss, duplicates, staleness, restarts, time jumps.
 
-    With ``d = (seq - last) mod 2**32``: ``d == 1`` is the next sample, ``1 < d < 2**31`` a gap of
-    ``d - 1`` lost samples, ``d == 0`` a duplicate; a backward step of at most ``window`` is a
-    duplicate if that number was already seen, else a late (reordered) sample, both dropped; a
-    larger backward step is a device restart (tracking starts afresh, the sample is kept).
-    Device time ``t_us`` (u32 microseconds) is unwrapped the same way: forward steps below 2**31
-    advance the clock, so a device that runs past 71.6 min keeps a monotonic ``t_device``.
+    With ``d = (seq - last) mod 2**32``: ``d == 1`` is the next sample, ``1 < d < 2**31`` a gap
+    of ``d - 1`` lost samples when plausible (``d - 1 <= GAP_SLACK + MAX_RATE_HZ x`` host time
+    since the last accepted sample; larger: "seq_jump", refused), ``d == 0`` a duplicate; a
+    backward step of at most ``window`` is a duplicate if that number was already seen, else a
+    late (reordered) sample; a larger backward step is "stale". All of these are dropped.
+
+    A device restart is recognised only by an explicit signal, a new ``session`` id in the frame
+    (docs/wire-formats.md), or by a silence: no sample accepted for more than
+    ``restart_silence`` s (the watchdog has held the arm meanwhile). Then tracking starts afresh
+    on the new frame (``restarts`` += 1 when the sequence went back or the session changed).
+
+    Device time ``t_us`` (u32 microseconds) is unwrapped: forward steps below 2**31 advance the
+    clock, so a device that runs past 71.6 min keeps a monotonic ``t_device``. A step backwards
+    (>= 2**31 modulo 2**32) or forward by more than the host time elapsed plus
+    ``max_time_jump`` s is refused ("time_jump", counted in ``time_jumps``).
     """
 
-    def __init__(self, stats: InputStats, window: int = 64):
+    def __init__(self, stats: InputStats, window: int = 64,
+                 restart_silence: float = RESTART_SILENCE, max_time_jump: float = MAX_TIME_JUMP):
         self.stats = stats
         self.window = window
+        self.restart_silence = float(restart_silence)
+        self.max_time_jump = float(max_time_jump)
+        #: sessions the device has left: their late frames are stale, never a restart
+        self._retired: deque = deque(maxlen=16)
         self.reset()
 
     def reset(self) -> None:
@@ -100,9 +155,30 @@ class SequenceTracker:
         self._seen = 0                  # bit i set: seq (last - i) was received
         self._t_last = 0
         self._t_us = 0                  # unwrapped device microseconds
+        self._host_last = -math.inf     # host time of the newest accepted frame
+        self._session: int | None = None
 
     def accept(self, frame: Frame, t_host: float) -> Sample | None:
         st = self.stats
+        if self._last is not None:
+            if frame.session is not None and self._session is not None \
+                    and frame.session != self._session:
+                if frame.session in self._retired:
+                    st.stale += 1
+                    st.reject("stale")
+                    return None
+                st.restarts += 1                      # explicit signal: a new boot of the device
+                self._retired.append(self._session)
+                self.reset()
+            elif t_host - self._host_last > self.restart_silence:
+                d = (frame.seq - self._last) % U32
+                dt = (frame.t_us - self._t_last) % U32
+                elapsed = t_host - self._host_last
+                if (d == 0 or d >= HALF_U32 or dt >= HALF_U32
+                        or d - 1 > GAP_SLACK + MAX_RATE_HZ * elapsed
+                        or dt * 1e-6 > elapsed + self.max_time_jump):
+                    st.restarts += 1                  # after a silence: re-anchor on this frame
+                    self.reset()
         if self._last is not None:
             d = (frame.seq - self._last) % U32
             if d == 0:
@@ -120,21 +196,34 @@ class SequenceTracker:
                         st.reject("reordered")
                         if back < 64:
                             self._seen |= 1 << back
-                    return None
-                st.restarts += 1
-                self.reset()
-            else:
-                st.lost += d - 1
-                self._seq += d
-                self._seen = ((self._seen << d) | 1) & ((1 << 64) - 1)
-                self._t_us += (frame.t_us - self._t_last) % U32
-        if self._last is None:
+                else:
+                    st.stale += 1
+                    st.reject("stale")
+                return None
+            elapsed = max(t_host - self._host_last, 0.0)
+            if d - 1 > GAP_SLACK + MAX_RATE_HZ * elapsed:
+                st.reject("seq_jump")
+                return None
+            dt = (frame.t_us - self._t_last) % U32
+            if dt >= HALF_U32 or dt * 1e-6 > elapsed + self.max_time_jump:
+                st.time_jumps += 1
+                st.reject("time_jump")
+                return None
+            st.lost += d - 1
+            self._seq += d
+            self._seen = ((self._seen << d) | 1) & ((1 << 64) - 1)
+            self._t_us += dt
+        else:
             self._seq = frame.seq
             self._seen = 1
             self._t_us = frame.t_us
+        if frame.session is not None:
+            self._session = frame.session
         self._last = frame.seq
         self._t_last = frame.t_us
+        self._host_last = t_host
         st.received += 1
+        st.arrived(t_host)
         return Sample(self._seq, self._t_us * 1e-6, t_host, frame.forces)
 
 

@@ -8,6 +8,13 @@ microcontroller's ``micros()`` would read. Because ``perf_counter`` is CLOCK_MON
 Linux, a receiver on the same machine gets the send time of a sample as
 :meth:`Emulator.send_time` ``(t_device)`` and so the one-way latency.
 
+Every frame carries the emulator's ``session`` id (the wire formats' second form, a random u32
+drawn at start, like a firmware's boot id), unless ``session=False`` (version-1 frames).
+:meth:`Emulator.restart` (or ``restart_after`` s) simulates a device reboot: ``seq`` and the
+clock start over at 0 and a new session id is drawn, so the host sees an explicit restart; with
+``session=False`` the host only accepts the new sequence after a silence (``restart_gap`` s
+without frames, the reboot time; docs/wire-formats.md).
+
 Targets (``to``): ``udp://HOST:PORT`` (127.0.0.1 if HOST omitted); ``pty`` or
 ``pty:?format=ascii|binary&link=PATH`` (a pseudo-terminal; its path is :attr:`Emulator.path`);
 ``serial:///dev/ttyX?baud=921600&format=...`` (an existing port); ``lsl://NAME``.
@@ -15,6 +22,7 @@ Targets (``to``): ``udp://HOST:PORT`` (127.0.0.1 if HOST omitted); ``pty`` or
 
 from __future__ import annotations
 
+import secrets
 import threading
 import time
 
@@ -55,6 +63,14 @@ def _parse_target(to: str):
                          "or lsl://NAME") from None
 
 
+def _new_session(old: int | None = None) -> int:
+    """A random non-zero u32 boot id, different from ``old``."""
+    while True:
+        s = secrets.randbits(32)
+        if s and s != old:
+            return s
+
+
 class Emulator:
     """Stream ``forces`` (n, 8) N sampled at ``t`` (n,) s to ``to`` at ``rate`` Hz in a thread.
 
@@ -66,7 +82,8 @@ class Emulator:
 
     def __init__(self, t, forces, to: str, rate: float = 1000.0, duration: float | None = None,
                  loop: bool = False, format: str | None = None, link=None, seq0: int = 0,
-                 clock0_us: int = 0, spin: float = 0.0005):
+                 clock0_us: int = 0, spin: float = 0.0005, session: int | bool | None = None,
+                 restart_after: float | None = None, restart_gap: float = 0.0):
         if not rate > 0:
             raise InputError(f"emulator rate must be > 0 Hz, got {rate}")
         self.t, self.forces = resample(t, forces, rate)
@@ -74,6 +91,16 @@ class Emulator:
         self.duration = duration
         self.format, self.link = format, link
         self.seq0, self.clock0_us, self.spin = seq0, clock0_us, spin
+        # session: None -> a random boot id; False -> no session in the frames; int -> that id
+        self.with_session = session is not False
+        self.session = (int(session) % U32 if isinstance(session, int) and session is not True
+                        else _new_session()) if self.with_session else None
+        if restart_after is not None and not restart_after > 0:
+            raise InputError(f"emulator restart_after must be > 0 s, got {restart_after}")
+        self.restart_after = restart_after
+        self.restart_gap = float(restart_gap)
+        self.restarts = 0
+        self._restart = threading.Event()
         self.epoch: float | None = None
         self.sink = None
         self.sent_count = 0
@@ -123,16 +150,37 @@ class Emulator:
             self.epoch = time.perf_counter()
             limiter.start_at(self.epoch)
             k = 0
+            seq0, boot, clock0 = self.seq0, self.epoch, self.clock0_us
+            restart_at = None if self.restart_after is None else self.epoch + self.restart_after
+            j = 0                                     # frames since the last (re)boot
             while not self._stop.is_set() and (total is None or k < total):
                 limiter.sleep()
                 t_send = time.perf_counter()
-                t_us = self.clock0_us + int((t_send - self.epoch) * 1e6)
-                self.sink.send((self.seq0 + k) % U32, t_us % U32, self.forces[k % n], t_send)
+                if self._restart.is_set() or (restart_at is not None and t_send >= restart_at):
+                    # a reboot: silent for restart_gap, then seq and clock from 0, a new boot id
+                    self._restart.clear()
+                    restart_at = None
+                    if self.restart_gap > 0:
+                        time.sleep(self.restart_gap)
+                        t_send = time.perf_counter()
+                        limiter.start_at(t_send)
+                    seq0, boot, clock0, j = 0, t_send, 0, 0
+                    if self.with_session:
+                        self.session = _new_session(self.session)
+                    self.restarts += 1
+                t_us = clock0 + int((t_send - boot) * 1e6)
+                self.sink.send((seq0 + j) % U32, t_us % U32, self.forces[k % n], t_send,
+                               session=self.session)
                 k += 1
+                j += 1
             self.sent_count = k
             self.slips = limiter.slips
         except BaseException as exc:  # noqa: BLE001 - reported by wait()/stop()
             self.error = exc
+
+    def restart(self) -> None:
+        """Simulate a device reboot at the next frame (see the module docstring)."""
+        self._restart.set()
 
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()

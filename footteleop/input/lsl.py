@@ -79,6 +79,7 @@ class LslSource(InputSource):
             else:
                 self._n += 1
                 self.stats.received += 1
+                self.stats.arrived(t_host)
                 return Sample(self._n - 1, float(ts), t_host, f)
             if time.perf_counter() >= deadline:
                 return None

@@ -112,6 +112,7 @@ class ReplaySource(InputSource):
         s = Sample(self._k - 1, float(lap * self.duration + self.t[i]), time.perf_counter(),
                    self.forces[i].copy())
         self.stats.received += 1
+        self.stats.arrived(s.t_host)
         return s
 
     def _period_of_lap(self) -> float:

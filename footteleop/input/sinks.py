@@ -1,6 +1,6 @@
 """Device-side transports for the emulator: where encoded frames go (UDP, pty, serial, LSL).
 
-A sink has ``send(seq, t_us, forces, t_send)`` and ``close()``, and counts ``sent`` and
+A sink has ``send(seq, t_us, forces, t_send, session=None)`` and ``close()``, and counts ``sent`` and
 ``dropped`` (a device never blocks: when the host does not drain the line the frame is lost,
 as a UART's would be). Every sink targets 127.0.0.1 unless its URI names another host.
 """
@@ -34,9 +34,9 @@ class UdpSink:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setblocking(False)
 
-    def send(self, seq, t_us, forces, t_send) -> None:
+    def send(self, seq, t_us, forces, t_send, session=None) -> None:
         try:
-            self._sock.sendto(encode_datagram(seq, t_us, forces), self.address)
+            self._sock.sendto(encode_datagram(seq, t_us, forces, session), self.address)
             self.sent += 1
         except OSError:    # buffer full, or ICMP port unreachable reported on a later send
             self.dropped += 1
@@ -72,8 +72,8 @@ class PtySink(_ByteSink):
             os.symlink(self.path, tmp)
             os.replace(tmp, self.link)
 
-    def send(self, seq, t_us, forces, t_send) -> None:
-        data = self.encode(seq, t_us, forces)
+    def send(self, seq, t_us, forces, t_send, session=None) -> None:
+        data = self.encode(seq, t_us, forces, session=session)
         try:
             n = os.write(self._master, data)
         except BlockingIOError:
@@ -108,10 +108,10 @@ class SerialSink(_ByteSink):
             raise InputError(f"cannot open serial port {port} for writing ({exc})") from None
         self.path = port
 
-    def send(self, seq, t_us, forces, t_send) -> None:
+    def send(self, seq, t_us, forces, t_send, session=None) -> None:
         import serial
 
-        data = self.encode(seq, t_us, forces)
+        data = self.encode(seq, t_us, forces, session=session)
         try:
             n = self._ser.write(data)
         except (serial.SerialException, OSError):
@@ -147,7 +147,7 @@ class LslSink:
     def have_consumers(self) -> bool:
         return self._outlet.have_consumers()
 
-    def send(self, seq, t_us, forces, t_send) -> None:
+    def send(self, seq, t_us, forces, t_send, session=None) -> None:
         self._outlet.push_sample([float(v) for v in forces], t_send)
         self.sent += 1
 

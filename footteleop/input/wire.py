@@ -9,6 +9,12 @@ Three formats, all little-endian, all carrying ``seq`` (u32, +1 per sample, wrap
 * UDP datagram, 48 bytes: ``"FT" | version u8 = 1 | n u8 = 8 | seq u32 | t_us u32 | 8 x f32 |
   crc u32`` with the same CRC over everything before it.
 
+Each format has a compatible second form that also carries ``session`` (u32, the device's boot
+id: a new random value at every power-up/restart), the only signal by which the host accepts a
+sequence that starts over (base.SequenceTracker): ASCII ``seq,t_us,session,f1,...,f8`` (11
+fields), binary ``len = 0x80 | 44`` (bit 7: a session u32 follows t_us), UDP ``version = 2``
+(52 bytes, session after t_us). Version-1 frames stay valid (session None).
+
 The byte-stream parsers (:class:`AsciiParser`, :class:`BinaryParser`) are incremental: feed
 them whatever the port returned, in any chunking; they resync after any fault and count every
 dropped line/frame in an :class:`~footteleop.input.base.InputStats` under its reason.
@@ -35,6 +41,9 @@ def crc32(data: bytes) -> int:
 # ---------------------------------------------------------------------------------- binary (serial)
 SYNC = b"\xa5\x5a"
 _BODY = struct.Struct("<II8f")        # seq, t_us, f1..f8 = 40 bytes
+_BODY_S = struct.Struct("<III8f")     # seq, t_us, session, f1..f8 = 44 bytes
+#: bit 7 of the len byte: the body carries a session u32 after t_us (len & 0x7F = 12 + 4 n)
+SESSION_FLAG = 0x80
 _CRC = struct.Struct("<I")
 BODY_LEN = _BODY.size                 # 40, the value of the len byte
 FRAME_LEN = len(SYNC) + 1 + BODY_LEN + _CRC.size   # 47
@@ -42,9 +51,14 @@ FRAME_LEN = len(SYNC) + 1 + BODY_LEN + _CRC.size   # 47
 MAX_CHANNELS = 32
 
 
-def encode_binary(seq: int, t_us: int, forces) -> bytes:
-    """One 47-byte serial frame. ``seq`` and ``t_us`` are taken modulo 2**32."""
-    body = bytes([BODY_LEN]) + _BODY.pack(seq % U32, t_us % U32, *_f32(forces))
+def encode_binary(seq: int, t_us: int, forces, session: int | None = None) -> bytes:
+    """One 47-byte serial frame (51 bytes with a ``session`` id). ``seq``, ``t_us`` and
+    ``session`` are taken modulo 2**32."""
+    if session is None:
+        body = bytes([BODY_LEN]) + _BODY.pack(seq % U32, t_us % U32, *_f32(forces))
+    else:
+        body = bytes([SESSION_FLAG | _BODY_S.size]) + _BODY_S.pack(
+            seq % U32, t_us % U32, session % U32, *_f32(forces))
     return SYNC + body + _CRC.pack(crc32(body))
 
 
@@ -109,8 +123,10 @@ class BinaryParser:
                 i = j
             if n - i < 3:
                 break
-            ln = buf[i + 2]
-            if ln < 12 or (ln - 8) % 4 or (ln - 8) // 4 > MAX_CHANNELS:
+            flag = buf[i + 2] & SESSION_FLAG
+            ln = buf[i + 2] & ~SESSION_FLAG & 0xFF
+            head = 12 if flag else 8            # seq, t_us (, session)
+            if ln < head + 4 or (ln - head) % 4 or (ln - head) // 4 > MAX_CHANNELS:
                 self._fault("bad_length")
                 i += 1
                 continue
@@ -126,14 +142,17 @@ class BinaryParser:
                 continue
             i = end
             self._skipping = False
-            nch = (ln - 8) // 4
+            nch = (ln - head) // 4
             if nch != N_CHANNELS:
                 st.reject("bad_channel_count")
                 continue
-            seq, t_us, *vals = _BODY.unpack_from(body, 1)
+            if flag:
+                seq, t_us, session, *vals = _BODY_S.unpack_from(body, 1)
+            else:
+                (seq, t_us, *vals), session = _BODY.unpack_from(body, 1), None
             f = _valid_forces(vals, st)
             if f is not None:
-                out.append(Frame(seq, t_us, f))
+                out.append(Frame(seq, t_us, f, session))
         del buf[:i]
         return out
 
@@ -153,10 +172,13 @@ MAX_LINE = 256
 _N_FIELDS = 2 + N_CHANNELS
 
 
-def encode_ascii(seq: int, t_us: int, forces, decimals: int = 4) -> bytes:
-    """``seq,t_us,f1,...,f8\\n`` as an Arduino/HX711-class board prints it (``decimals`` digits)."""
+def encode_ascii(seq: int, t_us: int, forces, decimals: int = 4,
+                 session: int | None = None) -> bytes:
+    """``seq,t_us,f1,...,f8\\n`` as an Arduino/HX711-class board prints it (``decimals`` digits);
+    with a ``session`` id: ``seq,t_us,session,f1,...,f8\\n``."""
     fs = ",".join(f"{v:.{decimals}f}" for v in _f32(forces))
-    return f"{seq % U32},{t_us % U32},{fs}\n".encode("ascii")
+    sid = "" if session is None else f"{session % U32},"
+    return f"{seq % U32},{t_us % U32},{sid}{fs}\n".encode("ascii")
 
 
 class AsciiParser:
@@ -165,7 +187,8 @@ class AsciiParser:
     Resyncs at every newline. With ``sync_on_start`` (default) the bytes before the first newline
     are dropped as "truncated": a port opened mid-line would otherwise turn the tail of a line
     (``2,1000,...`` from ``12,1000,...``) into a wrong but well-formed sample. Faults: a line that
-    is not ASCII digits/sign/point/exponent/comma is "garbage"; a field count other than 10
+    is not ASCII digits/sign/point/exponent/comma is "garbage" (so ``5_6``, which Python's
+    float() reads as 56, never parses); a field count other than 10 (11 with a session id)
     "bad_channel_count"; an unparseable number, a negative or out-of-range seq/t_us "bad_field";
     nan/inf "non_finite"; more than MAX_LINE bytes without a newline "line_too_long". Empty lines
     are ignored.
@@ -219,22 +242,25 @@ class AsciiParser:
             st.reject("garbage")
             return None
         parts = line.split(b",")
-        if len(parts) != _N_FIELDS:
+        if len(parts) not in (_N_FIELDS, _N_FIELDS + 1):
             st.reject("bad_channel_count")
             return None
+        k = len(parts) - N_CHANNELS          # 2: seq, t_us; 3: seq, t_us, session
         try:
-            seq, t_us = int(parts[0]), int(parts[1])
-            vals = [float(p) for p in parts[2:]]
+            ints = [int(p) for p in parts[:k]]
+            vals = [float(p) for p in parts[k:]]
         except ValueError:
             st.reject("bad_field")
             return None
-        if not (0 <= seq < U32 and 0 <= t_us < U32):
+        if not all(0 <= v < U32 for v in ints):
             st.reject("bad_field")
             return None
+        seq, t_us = ints[0], ints[1]
+        session = ints[2] if k == 3 else None
         if not all(math.isfinite(v) for v in vals):
             st.reject("non_finite")
             return None
-        return Frame(seq, t_us, np.array(vals, dtype=np.float64))
+        return Frame(seq, t_us, np.array(vals, dtype=np.float64), session)
 
     def flush(self) -> None:
         """Drop a partial line left at the end of the stream (counted "truncated")."""
@@ -247,13 +273,19 @@ class AsciiParser:
 # ---------------------------------------------------------------------------------- UDP
 MAGIC = b"FT"
 VERSION = 1
+VERSION_SESSION = 2                           # version 2: a session u32 follows t_us
 _DGRAM_HEAD = struct.Struct("<2sBBII")       # magic, version, n, seq, t_us = 12 bytes
-DATAGRAM_LEN = _DGRAM_HEAD.size + 4 * N_CHANNELS + _CRC.size   # 48
+_DGRAM_HEAD_S = struct.Struct("<2sBBIII")    # ... , session = 16 bytes
+DATAGRAM_LEN = _DGRAM_HEAD.size + 4 * N_CHANNELS + _CRC.size   # 48 (52 in version 2)
 
 
-def encode_datagram(seq: int, t_us: int, forces) -> bytes:
-    """One 48-byte UDP datagram."""
-    head = _DGRAM_HEAD.pack(MAGIC, VERSION, N_CHANNELS, seq % U32, t_us % U32)
+def encode_datagram(seq: int, t_us: int, forces, session: int | None = None) -> bytes:
+    """One 48-byte UDP datagram (version 1), or 52 bytes (version 2) with a ``session`` id."""
+    if session is None:
+        head = _DGRAM_HEAD.pack(MAGIC, VERSION, N_CHANNELS, seq % U32, t_us % U32)
+    else:
+        head = _DGRAM_HEAD_S.pack(MAGIC, VERSION_SESSION, N_CHANNELS, seq % U32, t_us % U32,
+                                  session % U32)
     payload = head + struct.pack("<8f", *_f32(forces))
     return payload + _CRC.pack(crc32(payload))
 
@@ -269,10 +301,11 @@ def decode_datagram(data: bytes, stats: InputStats) -> Frame | None:
     if magic != MAGIC:
         stats.reject("bad_magic")
         return None
-    if version != VERSION:
+    if version not in (VERSION, VERSION_SESSION):
         stats.reject("bad_version")
         return None
-    if len(data) != _DGRAM_HEAD.size + 4 * n + _CRC.size:
+    head = _DGRAM_HEAD.size if version == VERSION else _DGRAM_HEAD_S.size
+    if len(data) < head + _CRC.size or len(data) != head + 4 * n + _CRC.size:
         stats.reject("bad_length")
         return None
     (crc,) = _CRC.unpack_from(data, len(data) - 4)
@@ -282,8 +315,9 @@ def decode_datagram(data: bytes, stats: InputStats) -> Frame | None:
     if n != N_CHANNELS:
         stats.reject("bad_channel_count")
         return None
-    f = _valid_forces(struct.unpack_from("<8f", data, _DGRAM_HEAD.size), stats)
-    return None if f is None else Frame(seq, t_us, f)
+    session = None if version == VERSION else _DGRAM_HEAD_S.unpack_from(data)[5]
+    f = _valid_forces(struct.unpack_from("<8f", data, head), stats)
+    return None if f is None else Frame(seq, t_us, f, session)
 
 
 def make_parser(fmt: str, stats: InputStats):

@@ -228,6 +228,9 @@ class LiveLoop:
         from ..input import Watchdog
 
         self.watchdog = Watchdog(self.config.watchdog_timeout)
+        tracker = getattr(source, "_tracker", None)
+        if tracker is not None:     # a restart without a session id: only after the watchdog's silence
+            tracker.restart_silence = self.config.watchdog_timeout
         self._requests: queue.SimpleQueue[str] = queue.SimpleQueue()
         self._stop = threading.Event()
         self.engaged = False
@@ -510,10 +513,9 @@ class LiveLoop:
     # ---------------------------------------------------------------- report
     def report(self) -> dict:
         st = self.source.stats
-        span = None
-        if self.t_first_device is not None and self.n_samples > 1:
-            span = self.t_last_device - self.t_first_device
-        rate = (self.n_samples - 1) / span if span else None
+        # accepted samples per s of host arrival time (input/base.py InputStats.rate_hz): the
+        # device clock may restart, so a span of t_device can be negative or absurd
+        rate = getattr(st, "rate_hz", None)
         pr = self.pipeline.report() if hasattr(self.pipeline, "report") else {}
         return {
             "input": {"uri": getattr(self.source, "uri", ""), **st.as_dict(),
