@@ -135,8 +135,11 @@ def test_deadman_and_input_loss_hold(parts):
     Q, dQ, RT, R, why = drive(p, off, t0=n * DT)
     k = why.index("deadman")
     assert abs(k * DT - p.command.config.deadman_hold) < 0.01
-    assert np.allclose(RT[k:], RT[k])
-    # the instrument is at rest (the joints may still drift in the nullspace, toward the posture)
+    # the hold brakes (trajectory/brake.py, <= 40 ms) and then the command and the joints stay
+    # exactly where the arm stopped: no nullspace drift (issue 14)
+    kb = k + 60
+    assert np.array_equal(RT[kb:], np.broadcast_to(RT[kb], RT[kb:].shape))
+    assert np.abs(Q[kb:] - Q[kb]).max() == 0.0
     assert tip_spread(p, Q[-200:]) < 1e-6
     # foot back on (slightly to the right), then samples stop arriving
     F2 = dev.forces_from_intent_batch(np.tile([0.3 * dev.workspace[0], 0, 0, 0], (300, 1)))

@@ -127,6 +127,10 @@ class Pipeline:
         self.trajectory = TrajectoryStage(smoother, self.pconfig.velocity_interface)
         # the reference never leads the arm by more than a margin (teleop/windup.py)
         self.windup = BackCalculation.from_config(self.ik.ik, self.command.law, smoother, config)
+        # holds brake to rest and freeze the joints; the URDF-limit monitor is the last stage
+        from .holds import HoldStage
+
+        self.holds = HoldStage(self, config)
         self.q_min, self.q_max = self.arm.q_min, self.arm.q_max
         self.qd_step = self.arm.v_max * self.dt                 # rad per cycle at v_max
         self._lock = threading.Lock()
@@ -163,8 +167,16 @@ class Pipeline:
 
     # ---------------------------------------------------------------- clutch
     def engage(self) -> bool:
-        """Close the clutch (references re-latch next cycle); False without a fresh stream."""
-        return self.command.engage()
+        """Close the clutch (references re-latch next cycle); False without a fresh stream
+        (:meth:`engage_refusal` says why). Clears a safety-monitor trip (the operator's word)."""
+        ok = self.command.engage()
+        if ok:
+            self.holds.engage()
+        return ok
+
+    def engage_refusal(self) -> str:
+        """Why :meth:`engage` would fail now (one line), or ""."""
+        return self.holds.refusal()
 
     def disengage(self) -> None:
         self.command.disengage()
@@ -195,9 +207,19 @@ class Pipeline:
             else:
                 fault = reason
                 co = cmd.step(t, fault=True)
-        p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
-        res = self.ik.step(p)
-        self.windup.step(res, self.ik.q, co.u)
+        hs = self.holds
+        if hs.holding(co):           # any hold: brake to rest, then freeze (teleop/holds.py)
+            frozen = hs.brake_step(co)
+            p = self.trajectory.position
+        else:
+            frozen = False
+            p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
+        if frozen:
+            res = self.ik                        # dq = 0, errors as last computed
+        else:
+            res = self.ik.step(p)
+            self.windup.step(res, self.ik.q, co.u)
+        tripped = hs.check() is not None         # URDF limits, last: q stays at the last safe q
         # limit bookkeeping (counts of cycles with any violation), checked independently of
         # the IK; a loop over 7 floats costs less than NumPy comparisons and reductions
         jl = vl = False
@@ -212,9 +234,9 @@ class Pipeline:
             self.velocity_limit_violations += 1
         with self._lock:
             out.t = t
-            out.engaged = co.engaged
-            out.hold = co.hold
-            out.reason = co.reason
+            out.engaged = co.engaged and not tripped
+            out.hold = co.hold or tripped
+            out.reason = "monitor" if tripped else co.reason
             out.rcm_error = res.rcm_error
             out.tip_error = res.tip_error
             out.fault = fault
@@ -266,7 +288,7 @@ class Pipeline:
                        cycle_s=cyc, jl=self.joint_limit_violations,
                        vl=self.velocity_limit_violations, faults=self.guard.faults,
                        holds=self.command.clutch.holds, synthetic=self._synthetic(),
-                       windup_clamps=self.windup.clamps)
+                       windup_clamps=self.windup.clamps) | self.holds.report()
 
     def _synthetic(self) -> bool | None:
         rec = getattr(self, "recording", None)
@@ -323,7 +345,7 @@ class Pipeline:
                 rcm=res.rcm_error, tip=res.tip_error, cycle_s=res.cycle_s,
                 jl=self.joint_limit_violations - jl0, vl=self.velocity_limit_violations - vl0,
                 faults=self.guard.faults, holds=self.command.clutch.holds,
-                synthetic=self._synthetic(), windup_clamps=self.windup.clamps)
+                synthetic=self._synthetic(), windup_clamps=self.windup.clamps) | self.holds.report()
         return res
 
 

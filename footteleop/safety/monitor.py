@@ -1,0 +1,87 @@
+"""The independent safety monitor at the joint command: the pipeline's last stage.
+
+Every cycle, before the joint command goes out, ``q`` (7,) rad is checked against the robot's
+own limits (read from the URDF, :mod:`.limits`, not the IK's scaled copies):
+
+    finite:    every q_i finite                                       else "non_finite"
+    position:  lower_i <= q_i <= upper_i                             else "position"
+    velocity:  |q_i - q_safe,i| <= velocity_i dt (1 + 1e-9)          else "velocity"
+
+where q_safe is the last command that passed. On any breach the command stays at q_safe (the
+arm holds, joints frozen: the caller's q is overwritten in place), the trip is counted under its
+reason (:attr:`trips`), :attr:`last` says why in one line (joint, value, limit), and the monitor
+stays tripped until :meth:`clear` (the operator re-engages). It never moves the arm itself.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+
+from .limits import JointLimits
+
+REASONS = ("non_finite", "position", "velocity")
+
+
+class JointMonitor:
+    """``step(q) -> str | None``: None when q passes; else the reason, q reset to q_safe.
+
+    limits: :class:`JointLimits`; dt: control period (s); q0: the first safe command (rad).
+    """
+
+    def __init__(self, limits: JointLimits, dt: float, q0):
+        self.limits = limits
+        self.dt = float(dt)
+        self._lo = limits.lower.tolist()
+        self._hi = limits.upper.tolist()
+        self._step = (limits.velocity * self.dt * (1.0 + 1e-9)).tolist()
+        self._names = list(limits.names)
+        q0 = np.array(q0, float)
+        self.q_safe = q0.copy()
+        self._safe = q0.tolist()
+        self.trips: Counter = Counter()
+        self.tripped = False
+        self.last = ""
+        why = self._check(self._safe, first=True)
+        if why is not None:
+            raise ValueError(f"safety monitor: the start configuration fails: {why[1]}")
+
+    def _check(self, x, first=False):
+        for i, (v, lo, hi, vs, s) in enumerate(zip(x, self._lo, self._hi, self._step,
+                                                      self._safe)):
+            n = self._names[i]
+            if not math.isfinite(v):
+                return "non_finite", f"{n} = {v}"
+            if v < lo or v > hi:
+                return "position", f"{n} = {v:.6f} rad outside the URDF's [{lo:.4f}, {hi:.4f}]"
+            if not first and abs(v - s) > vs:
+                return "velocity", (f"{n} moved {abs(v - s):.3g} rad in {self.dt * 1e3:g} ms > "
+                                    f"the URDF's {vs / self.dt:.3f} rad/s")
+        return None
+
+    def step(self, q: np.ndarray) -> str | None:
+        """Check the command ``q`` (modified in place to q_safe on a breach or while tripped)."""
+        if self.tripped:
+            q[:] = self.q_safe
+            return "tripped"
+        x = q.tolist()
+        why = self._check(x)
+        if why is None:
+            self._safe = x
+            self.q_safe[:] = q
+            return None
+        self.trips[why[0]] += 1
+        self.tripped = True
+        self.last = f"safety monitor: {why[1]}; arm held at the last safe command"
+        q[:] = self.q_safe
+        return why[0]
+
+    def clear(self) -> None:
+        """The operator's word: allow motion again from q_safe."""
+        self.tripped = False
+
+    def report(self) -> dict:
+        return {"monitor_trips": {r: int(self.trips.get(r, 0)) for r in REASONS},
+                "monitor_limits": self.limits.source, "monitor_last": self.last}
