@@ -60,3 +60,8 @@ class BrowserError(ViewerError):
 
 class CalibrationError(FootTeleopError):
     """The calibration session could not complete (stream ended, stalled, or too few movements)."""
+
+
+class OutputError(FootTeleopError):
+    """An output file (report, recording) cannot be written: a folder, a missing or read-only
+    parent, a full disk."""

@@ -11,10 +11,8 @@ Keys (terminal): Enter / c engage, d hold, t tare, q quit. The arm starts held.
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
-from pathlib import Path
 
 from ..errors import InputError
 
@@ -63,6 +61,13 @@ def run(args) -> int:
         raise InputError(f"--duration must be > 0 s, got {args.duration}")
     if not args.watchdog_ms > 0:
         raise InputError(f"--watchdog-ms must be > 0, got {args.watchdog_ms}")
+    from ..safety.outputs import check_output, write_report
+
+    # outputs are checked before anything runs (a folder, an unwritable parent: one line now)
+    if args.report:
+        check_output(args.report, "report")
+    if args.record:
+        check_output(args.record, "recording")
     device = FootInterface.default()
     src = open_input(args.input)
     rate = args.input_rate or guess_input_rate(src)
@@ -83,6 +88,9 @@ def run(args) -> int:
         viewer, server = _start_viewer(pipeline)
     keys = None if args.no_keys else _start_keys()
     recorder = None
+    loop = None
+    report = None
+    failure: BaseException | None = None
     # SIGTERM ends the loop like Ctrl-C (report written, recording closed)
     old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
@@ -99,28 +107,40 @@ def run(args) -> int:
                   f"{model_desc['method']} ({model_desc['source']}); arm held until engaged",
                   file=sys.stderr, flush=True)
             report = loop.run(args.duration)
+    except BaseException as exc:     # the report is still written (below), then this re-raises
+        failure = exc
+        if loop is not None:
+            report = loop.report()
+            report["loop"]["ended"] = f"error: {type(exc).__name__}: {exc}"
     finally:
         signal.signal(signal.SIGTERM, old_term)
-        if keys is not None:
-            keys.stop()
-        if recorder is not None:
-            recorder.close()
-        if viewer is not None:
-            viewer.stop()
-        if server is not None:
-            server.stop()
+        for stop in (keys and keys.stop, recorder and recorder.close,
+                     viewer and viewer.stop, server and server.stop):
+            if stop:
+                try:
+                    stop()
+                except Exception as exc:   # noqa: BLE001 - shutting down must not lose the report
+                    print(f"teleop: while stopping: {type(exc).__name__}: {exc}",
+                          file=sys.stderr)
+    if report is None:
+        raise failure
     report["mapping"] = model_desc
     if report["recording"] is not None and recorder is not None:
         report["recording"]["samples"] = recorder.count
+        report["recording"]["failed"] = recorder.failed
     lat = report["latency_us"]
     inp = report["input"]
     print(f"teleop: {report['loop']['ended']}: received {inp['received']}, rejected "
           f"{inp['rejected']}, lost {inp['lost']}, watchdog trips {report['watchdog_trips']}, "
           f"latency p50 {_f(lat['p50'])} us p99 {_f(lat['p99'])} us", file=sys.stderr)
     if args.report:
-        path = Path(args.report)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(report, indent=1, default=_json) + "\n")
+        write_report(args.report, report, default=_json)
+    if failure is not None:
+        raise failure
+    if recorder is not None and recorder.failed:
+        print(f"teleop: the recording {recorder.path} is incomplete ({recorder.failed})",
+              file=sys.stderr)
+        return 1
     return 0
 
 

@@ -38,12 +38,15 @@ class HoldStage:
         self.limits = urdf_joint_limits(urdf or panda_urdf(), names)
         self.monitor = JointMonitor(self.limits, pipeline.dt, pipeline.ik.q)
         self.braking = False
+        self.last_frozen = True
         self.frozen_cycles = 0
         self.brakes = 0
 
     # ---------------------------------------------------------------- per cycle
     def holding(self, co) -> bool:
-        """True when this cycle brakes (a hold, or a brake still running)."""
+        """True when this cycle brakes (a hold, or a brake still running). Called first each
+        cycle: resets :attr:`last_frozen` (True after a cycle that froze the joints)."""
+        self.last_frozen = False
         return co.hold or self.monitor.tripped or self.braking
 
     def brake_step(self, co) -> bool:
@@ -71,6 +74,7 @@ class HoldStage:
         if frozen:
             p.ik.dq[:] = 0.0
             self.frozen_cycles += 1
+        self.last_frozen = frozen
         return frozen
 
     def at_rest_now(self) -> bool:

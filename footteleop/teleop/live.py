@@ -40,7 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, RecordingError
+from . import live_safety
 
 #: samples kept for the latency percentiles (the last this-many)
 LATENCY_RING = 1 << 17
@@ -102,8 +103,14 @@ class LiveRecorder:
     def __init__(self, path, meta: dict | None = None, sync_s: float = 0.2):
         from ..recording import RecordingWriter
 
-        self.writer = RecordingWriter(path, meta or {}, flush_s=0.0)
+        try:
+            self.writer = RecordingWriter(path, meta or {}, flush_s=0.0)
+        except OSError as exc:     # checked before the run: a full disk, a folder, no permission
+            raise RecordingError(f"{path}: cannot write the recording ({exc.strerror}); free "
+                                 "space or choose another --record path") from None
         self.path = self.writer.path
+        #: why writing stopped mid-run ("" while it works); see live_safety.record
+        self.failed = ""
         self._offset = 0.0
         self._last = -math.inf
         self._stop = threading.Event()
@@ -137,12 +144,35 @@ class LiveRecorder:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(1.0)
-        self.writer.close()
+        try:
+            self.writer.close()
+        except OSError as exc:     # the last rows did not fit (full disk): say so, never raise
+            self.failed = self.failed or f"OSError: {exc.strerror}"
+            self.abandon()
         try:
             os.fsync(self._fd)
         except OSError:
             pass
-        os.close(self._fd)
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+    def abandon(self) -> None:
+        """Stop writing after a failure: drop the unwritten buffer, close without flushing."""
+        fh = self.writer._fh
+        try:
+            # the buffered rows that do not fit go to /dev/null, then the file closes cleanly
+            null = os.open(os.devnull, os.O_WRONLY)
+            try:
+                os.dup2(null, fh.fileno())
+            finally:
+                os.close(null)
+        except (OSError, ValueError):
+            pass
+        try:
+            fh.close()
+        except (OSError, ValueError):
+            pass
 
 
 class KeyReader:
@@ -252,6 +282,8 @@ class LiveLoop:
         self.t_last_device: float | None = None
         self.n_samples = 0
         self.ended = ""
+        #: holds the pipeline took by itself while the loop was engaged (live_safety.after_step)
+        self.pipeline_holds: dict[str, int] = {}
         self.out = None
         #: the joint command out (rad), see _command
         self.q_cmd: np.ndarray | None = None
@@ -338,6 +370,7 @@ class LiveLoop:
         self._command(out.q)
         t_out = time.perf_counter()          # the joint command is out
         self.out = out
+        live_safety.after_step(self, out)
         self.cycles += 1
         if sample is None:
             self.filler_steps += 1
@@ -372,7 +405,7 @@ class LiveLoop:
         else:
             t_step = self._step(forces, s)
         if self.recorder is not None:
-            self.recorder.write(s.t_device, forces)
+            live_safety.record(self, s, forces)  # a failed write stops recording, holds the arm
         return t_step
 
     def _command(self, q) -> None:
@@ -387,8 +420,9 @@ class LiveLoop:
             self._qd_step = np.full(self.q_cmd.shape, np.inf) if step is None else \
                 np.asarray(step, float)
             return
-        if not self.engaged:
-            return
+        holds = getattr(self.pipeline, "holds", None)
+        if not self.engaged and (holds is None or holds.last_frozen):
+            return                           # held: the pipeline's brake has come to rest
         np.subtract(q, self.q_cmd, out=self._dq)
         np.clip(self._dq, -self._qd_step, self._qd_step, out=self._dq)
         self.q_cmd += self._dq
@@ -428,10 +462,10 @@ class LiveLoop:
         if self.engaged:
             return True
         if not self.watchdog.reengage():
-            self.alert("cannot engage: no fresh input stream")
+            self.alert(live_safety.refusal(self, now, "watchdog"))
             return False
         if not self.pipeline.engage():
-            self.alert("cannot engage: the pipeline has no fresh sample yet")
+            self.alert(live_safety.refusal(self, now, "pipeline"))
             return False
         self.engaged = True
         self.engages += 1
@@ -533,8 +567,10 @@ class LiveLoop:
                      "tares": self.tares, "engaged_at_end": self.engaged,
                      "auto_engage_s": self.config.auto_engage,
                      "duration_s": getattr(self, "duration", None), "ended": self.ended},
-            "recording": ({"path": str(self.recorder.path), "samples": self.recorder.count}
+            "recording": ({"path": str(self.recorder.path), "samples": self.recorder.count,
+                           "failed": getattr(self.recorder, "failed", "")}
                           if self.recorder is not None else None),
+            "pipeline_holds": dict(self.pipeline_holds),
             "pipeline": pr,
         }
 

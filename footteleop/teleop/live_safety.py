@@ -1,0 +1,65 @@
+"""The live loop's safety supervision beside its control flow (issue 14), called from live.py.
+
+* :func:`after_step`: the pipeline holds for ``input_loss`` (every sample refused by the guard
+  or the device model for the input timeout, while the wire stream looks fine) or ``monitor``
+  (the joint-command monitor tripped): the loop leaves "engaged", says why, once, and waits for
+  the operator (the same as a watchdog trip).
+* :func:`refusal`: the one-line reason an engage request is refused ("engage refused: ...").
+* :func:`record`: one row to the recorder; a write that fails (a full disk: ``OSError(ENOSPC)``)
+  stops recording with one loud line and holds the arm; the run and its report go on.
+"""
+
+from __future__ import annotations
+
+from ..errors import RecordingError
+
+
+def after_step(loop, out) -> None:
+    """After each pipeline step on the loop thread: report a hold the pipeline took itself."""
+    if not loop.engaged or not out.hold or out.reason not in ("input_loss", "monitor"):
+        return
+    p = loop.pipeline
+    if out.reason == "monitor":
+        mon = getattr(getattr(p, "holds", None), "monitor", None)
+        why = mon.last if mon is not None else "safety monitor tripped"
+        msg = f"ARM HELD: {why}; re-engage (Enter/'c') to continue"
+    else:
+        detail = p.engage_refusal() if hasattr(p, "engage_refusal") else "input_loss"
+        msg = (f"INPUT LOST: samples arrive but the pipeline refused them: {detail}; arm "
+               "held; re-engage (Enter/'c') once valid samples are back")
+    loop.pipeline_holds[out.reason] = loop.pipeline_holds.get(out.reason, 0) + 1
+    loop._disengage()
+    loop.alert(msg)
+
+
+def refusal(loop, now: float, where: str) -> str:
+    """The message for a refused engage: ``where`` is "watchdog" or "pipeline"."""
+    if where == "watchdog":
+        wd = loop.watchdog
+        if wd._last is None:
+            return "engage refused: input_loss (no valid sample received yet)"
+        return (f"engage refused: input_loss (no valid sample for "
+                f"{(now - wd._last) * 1e3:.0f} ms)")
+    p = loop.pipeline
+    why = p.engage_refusal() if hasattr(p, "engage_refusal") else ""
+    return f"engage refused: {why or 'the pipeline has no fresh valid sample yet'}"
+
+
+def record(loop, s, forces) -> None:
+    """Write one row; on an I/O failure stop recording (loudly) and hold the arm."""
+    rec = loop.recorder
+    if rec is None or getattr(rec, "failed", None):
+        return
+    try:
+        rec.write(s.t_device, forces)
+    except (OSError, RecordingError) as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        rec.failed = f"{type(exc).__name__}: {reason}"
+        try:
+            rec.abandon()
+        except Exception:   # noqa: BLE001 - closing a file on a full disk may fail any way
+            pass
+        if loop.engaged:
+            loop._disengage()
+        loop.alert(f"RECORDING STOPPED: cannot write {rec.path} ({reason}); {rec.count} rows "
+                   "kept; arm held, the run goes on without recording (re-engage to continue)")
