@@ -462,10 +462,10 @@ class LiveLoop:
         if self.engaged:
             return True
         if not self.watchdog.reengage():
-            self.alert(live_safety.refusal(self, now, "watchdog"))
+            live_safety.refuse(self, now, "watchdog")
             return False
         if not self.pipeline.engage():
-            self.alert(live_safety.refusal(self, now, "pipeline"))
+            live_safety.refuse(self, now, "pipeline")
             return False
         self.engaged = True
         self.engages += 1

@@ -1,10 +1,10 @@
 """The live loop's safety supervision beside its control flow (issue 14), called from live.py.
 
-* :func:`after_step`: the pipeline holds for ``input_loss`` (every sample refused by the guard
+* :func:`after_step`: a device restart (input/base.py SequenceTracker) holds the arm; the pipeline holds for ``input_loss`` (every sample refused by the guard
   or the device model for the input timeout, while the wire stream looks fine) or ``monitor``
   (the joint-command monitor tripped): the loop leaves "engaged", says why, once, and waits for
   the operator (the same as a watchdog trip).
-* :func:`refusal`: the one-line reason an engage request is refused ("engage refused: ...").
+* :func:`refuse` / :func:`refusal`: the one-line reason an engage request is refused ("engage refused: ...").
 * :func:`record`: one row to the recorder; a write that fails (a full disk: ``OSError(ENOSPC)``)
   stops recording with one loud line and holds the arm; the run and its report go on.
 """
@@ -15,7 +15,16 @@ from ..errors import RecordingError
 
 
 def after_step(loop, out) -> None:
-    """After each pipeline step on the loop thread: report a hold the pipeline took itself."""
+    """After each pipeline step on the loop thread: a device restart holds the arm (the stream
+    is not the one the operator engaged on); report a hold the pipeline took itself."""
+    restarts = getattr(getattr(loop.source, "stats", None), "restarts", 0)
+    if restarts != getattr(loop, "_restarts_seen", 0):
+        loop._restarts_seen = restarts
+        if loop.engaged:
+            loop._disengage()
+            loop.alert("DEVICE RESTARTED (new session id, or back after a silence): arm held; "
+                       "re-engage (Enter/'c') to continue")
+        return
     if not loop.engaged or not out.hold or out.reason not in ("input_loss", "monitor"):
         return
     p = loop.pipeline
@@ -29,7 +38,19 @@ def after_step(loop, out) -> None:
                "held; re-engage (Enter/'c') once valid samples are back")
     loop.pipeline_holds[out.reason] = loop.pipeline_holds.get(out.reason, 0) + 1
     loop._disengage()
+    loop._back_since = None     # auto-engage (tests) waits for the stream to be back again
     loop.alert(msg)
+
+
+def refuse(loop, now: float, where: str) -> None:
+    """Say why an engage was refused; the same refusal at most once a second (auto-engage
+    retries every cycle)."""
+    last = getattr(loop, "_refused", None)
+    if last is not None and last[0] == where and now - last[1] < 1.0:
+        return
+    loop._refused = (where, now)
+    loop.refusals = getattr(loop, "refusals", 0) + 1
+    loop.alert(refusal(loop, now, where))
 
 
 def refusal(loop, now: float, where: str) -> str:
