@@ -63,4 +63,5 @@ class CalibrationError(FootTeleopError):
 
 
 class OutputError(FootTeleopError):
-    """An output path (--json, --report, --record, --figures, --out) cannot be written."""
+    """An output path (--json, --report, --record, --figures, --out) cannot be written: a folder,
+    a FIFO, a missing or read-only parent, a full disk."""

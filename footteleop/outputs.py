@@ -8,7 +8,9 @@ or not writable. Every command calls them on its output options before computing
 
 from __future__ import annotations
 
+import json
 import os
+import stat
 from pathlib import Path
 
 from .errors import OutputError
@@ -19,6 +21,8 @@ def output_file(path, flag: str) -> Path:
     p = Path(path)
     if p.is_dir():
         raise OutputError(f"{flag} {p}: is a folder; give a file path, e.g. {p / 'out.json'}")
+    if p.exists() and not stat.S_ISREG(os.stat(p).st_mode):
+        raise OutputError(f"{flag} {p}: not a regular file (a FIFO or device); give a file path")
     _make_dir(p.parent if str(p.parent) else Path("."), flag, p)
     if p.exists() and not os.access(p, os.W_OK):
         raise OutputError(f"{flag} {p}: file is not writable; give another path")
@@ -34,6 +38,25 @@ def output_dir(path, flag: str) -> Path:
     return p
 
 
+def write_json(path, obj, default=str) -> Path:
+    """Write ``obj`` as JSON to ``path`` atomically (``path.PID.tmp`` then rename: a reader never
+    sees half a report); OutputError (one line) on failure, e.g. a full disk."""
+    p = Path(path)
+    tmp = p.with_name(p.name + f".{os.getpid()}.tmp")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "w") as fh:
+            fh.write(json.dumps(obj, indent=1, default=default) + "\n")
+        os.replace(tmp, p)
+    except OSError as exc:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise OutputError(f"{p}: cannot write the report ({exc.strerror})") from None
+    return p
+
+
 def _make_dir(d: Path, flag: str, p: Path) -> None:
     try:
         d.mkdir(parents=True, exist_ok=True)
@@ -41,7 +64,7 @@ def _make_dir(d: Path, flag: str, p: Path) -> None:
         raise OutputError(f"{flag} {p}: {_first_file(d)} is a file, not a folder; "
                           "give another path") from None
     except OSError as exc:
-        raise OutputError(f"{flag} {p}: cannot create folder {d} ({exc.strerror}); "
+        raise OutputError(f"{flag} {p}: cannot create the folder {d} ({exc.strerror}); "
                           "give another path") from None
     if not os.access(d, os.W_OK | os.X_OK):
         raise OutputError(f"{flag} {p}: folder {d} is not writable; give another path")

@@ -11,7 +11,6 @@ Keys (terminal): Enter / c engage, d hold, t tare, q quit. The arm starts held.
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 
@@ -65,7 +64,7 @@ def run(args) -> int:
         raise InputError(f"--duration must be > 0 s, got {args.duration}")
     if not args.watchdog_ms > 0:
         raise InputError(f"--watchdog-ms must be > 0, got {args.watchdog_ms}")
-    from ..outputs import output_file
+    from ..outputs import output_file, write_json
 
     # output paths first: a bad one fails now, not after the session
     report_path = output_file(args.report, "--report") if args.report else None
@@ -90,6 +89,9 @@ def run(args) -> int:
         viewer, server = _start_viewer(pipeline, args.realtime)
     keys = None if args.no_keys else _start_keys()
     recorder = None
+    loop = None
+    report = None
+    failure: BaseException | None = None
     # SIGTERM ends the loop like Ctrl-C (report written, recording closed)
     old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
@@ -106,16 +108,23 @@ def run(args) -> int:
                   f"{model_desc['method']} ({model_desc['source']}); arm held until engaged",
                   file=sys.stderr, flush=True)
             report = loop.run(args.duration)
+    except BaseException as exc:     # the report is still written (below), then this re-raises
+        failure = exc
+        if loop is not None:
+            report = loop.report()
+            report["loop"]["ended"] = f"error: {type(exc).__name__}: {exc}"
     finally:
         signal.signal(signal.SIGTERM, old_term)
-        if keys is not None:
-            keys.stop()
-        if recorder is not None:
-            recorder.close()
-        if viewer is not None:
-            viewer.stop()
-        if server is not None:
-            server.stop()
+        for stop in (keys and keys.stop, recorder and recorder.close,
+                     viewer and viewer.stop, server and server.stop):
+            if stop:
+                try:
+                    stop()
+                except Exception as exc:   # noqa: BLE001 - shutting down must not lose the report
+                    print(f"teleop: while stopping: {type(exc).__name__}: {exc}",
+                          file=sys.stderr)
+    if report is None:
+        raise failure
     report["mapping"] = model_desc
     # against the operator's command, at the top level (teleop/tracking.py; the pipeline's
     # distributions cover its last TIMING_RING cycles)
@@ -126,6 +135,7 @@ def run(args) -> int:
             report[k] = pr[k]
     if report["recording"] is not None and recorder is not None:
         report["recording"]["samples"] = recorder.count
+        report["recording"]["failed"] = recorder.failed
     lat = report["latency_us"]
     inp = report["input"]
     print(f"teleop: {report['loop']['ended']}: received {inp['received']}, rejected "
@@ -133,12 +143,18 @@ def run(args) -> int:
           f"latency p50 {_f(lat['p50'])} us p99 {_f(lat['p99'])} us, "
           f"deadline misses {report['deadlines']['deadline_misses']} of "
           f"{report['deadlines']['cycles']}", file=sys.stderr)
+    if report_path is not None:
+        write_json(report_path, report, default=_json)
+        print(f"teleop: wrote report {report_path}", file=sys.stderr)
+    if failure is not None:
+        raise failure
     if recorder is not None:
         print(f"teleop: wrote recording {recorder.path} ({recorder.count} samples)",
               file=sys.stderr)
-    if report_path is not None:
-        report_path.write_text(json.dumps(report, indent=1, default=_json) + "\n")
-        print(f"teleop: wrote report {report_path}", file=sys.stderr)
+        if recorder.failed:
+            print(f"teleop: the recording {recorder.path} is incomplete ({recorder.failed})",
+                  file=sys.stderr)
+            return 1
     if report["loop"]["ended"] == "interrupted":
         from ..cli import EXIT_INTERRUPTED
 

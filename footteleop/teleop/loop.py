@@ -39,6 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import RecordingError
+from . import live_safety
 from .ring import Ring, _pct_us
 
 #: s of polling before a deadline with ``realtime`` (see LiveLoop._read)
@@ -104,6 +106,9 @@ class LiveLoop:
         from ..input import Watchdog
 
         self.watchdog = Watchdog(self.config.watchdog_timeout)
+        tracker = getattr(source, "_tracker", None)
+        if tracker is not None:     # a restart without a session id: only after the watchdog's silence
+            tracker.restart_silence = self.config.watchdog_timeout
         # one input watchdog: the pipeline's clutch counts this one's trips as its input_loss
         # holds (report: holds.input_loss == watchdog_trips) instead of timing out on its own
         self._clutch = getattr(getattr(pipeline, "command", None), "clutch", None)
@@ -130,6 +135,8 @@ class LiveLoop:
         self.t_last_device: float | None = None
         self.n_samples = 0
         self.ended = ""
+        #: holds the pipeline took by itself while the loop was engaged (live_safety.after_step)
+        self.pipeline_holds: dict[str, int] = {}
         self.out = None
         #: the joint command out (rad), see _command
         self.q_cmd: np.ndarray | None = None
@@ -255,6 +262,7 @@ class LiveLoop:
         tr.mark(1, int(t_out * 1e9))
         tr.end()
         self.out = out
+        live_safety.after_step(self, out)
         self.cycles += 1
         if sample is None:
             self.filler_steps += 1
@@ -289,7 +297,7 @@ class LiveLoop:
         else:
             t_step = self._step(forces, s)
         if self.recorder is not None:
-            self.recorder.write(s.t_device, forces)
+            live_safety.record(self, s, forces)  # a failed write stops recording, holds the arm
         return t_step
 
     def _command(self, q) -> None:
@@ -304,8 +312,9 @@ class LiveLoop:
             self._qd_step = np.full(self.q_cmd.shape, np.inf) if step is None else \
                 np.asarray(step, float)
             return
-        if not self.engaged:
-            return
+        holds = getattr(self.pipeline, "holds", None)
+        if not self.engaged and (holds is None or holds.last_frozen):
+            return                           # held: the pipeline's brake has come to rest
         np.subtract(q, self.q_cmd, out=self._dq)
         np.clip(self._dq, -self._qd_step, self._qd_step, out=self._dq)
         self.q_cmd += self._dq
@@ -346,10 +355,10 @@ class LiveLoop:
         if self.engaged:
             return True
         if not self.watchdog.reengage():
-            self.alert("cannot engage: no fresh input stream")
+            live_safety.refuse(self, now, "watchdog")
             return False
         if not self.pipeline.engage():
-            self.alert("cannot engage: the pipeline has no fresh sample yet")
+            live_safety.refuse(self, now, "pipeline")
             return False
         self.engaged = True
         self.engages += 1
@@ -442,10 +451,9 @@ class LiveLoop:
     # ---------------------------------------------------------------- report
     def report(self) -> dict:
         st = self.source.stats
-        span = None
-        if self.t_first_device is not None and self.n_samples > 1:
-            span = self.t_last_device - self.t_first_device
-        rate = (self.n_samples - 1) / span if span else None
+        # accepted samples per s of host arrival time (input/base.py InputStats.rate_hz): the
+        # device clock may restart, so a span of t_device can be negative or absurd
+        rate = getattr(st, "rate_hz", None)
         pr = self.pipeline.report() if hasattr(self.pipeline, "report") else {}
         return {
             "input": {"uri": getattr(self.source, "uri", ""), **st.as_dict(),
@@ -463,8 +471,10 @@ class LiveLoop:
                      "tares": self.tares, "engaged_at_end": self.engaged,
                      "auto_engage_s": self.config.auto_engage,
                      "duration_s": getattr(self, "duration", None), "ended": self.ended},
-            "recording": ({"path": str(self.recorder.path), "samples": self.recorder.count}
+            "recording": ({"path": str(self.recorder.path), "samples": self.recorder.count,
+                           "failed": getattr(self.recorder, "failed", "")}
                           if self.recorder is not None else None),
+            "pipeline_holds": dict(self.pipeline_holds),
             "pipeline": pr,
             "deadlines": self.trace.report(),
             "realtime": self.realtime_granted,

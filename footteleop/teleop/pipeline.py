@@ -27,6 +27,7 @@ from ..config import load_toml
 from ..errors import ConfigError, FootTeleopError
 from ..paths import robot_file
 from .saturation import Saturation
+from ..ik.solver import IKResult
 from .stages import IKStage, MappingStage, ModesStage, SignalStage, TrajectoryStage
 from .tracking import CommandTracking
 from .windup import BackCalculation
@@ -176,6 +177,11 @@ class Pipeline:
         # coordinates saturated at that moment (the arm starts from where it is held)
         self._latch_r = self.command.law.r.copy()
         self.command.latch_at = self._latch_r
+        # holds brake to rest and freeze the joints; the URDF-limit monitor is the last stage
+        from .holds import HoldStage
+
+        self.holds = HoldStage(self, config)
+        self._last_roll_error = 0.0
         self.q_min, self.q_max = self.arm.q_min, self.arm.q_max
         self.qd_step = self.arm.v_max * self.dt                 # rad per cycle at v_max
         self._lock = threading.Lock()
@@ -217,8 +223,16 @@ class Pipeline:
 
     # ---------------------------------------------------------------- clutch
     def engage(self) -> bool:
-        """Close the clutch (references re-latch next cycle); False without a fresh stream."""
-        return self.command.engage()
+        """Close the clutch (references re-latch next cycle); False without a fresh stream
+        (:meth:`engage_refusal` says why). Clears a safety-monitor trip (the operator's word)."""
+        ok = self.command.engage()
+        if ok:
+            self.holds.engage()
+        return ok
+
+    def engage_refusal(self) -> str:
+        """Why :meth:`engage` would fail now (one line), or ""."""
+        return self.holds.refusal()
 
     def disengage(self) -> None:
         self.command.disengage()
@@ -251,12 +265,26 @@ class Pipeline:
                 co = cmd.step(t, fault=True)
         law = cmd.law
         mstate = (law.r0.tolist(), law.u0.tolist(), law.rho.tolist())
-        p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
-        res = self.ik.step(p)
+        hs = self.holds
+        if hs.holding(co):           # any hold: brake to rest, then freeze (teleop/holds.py)
+            frozen = hs.brake_step(co)
+            p = self.trajectory.position
+        else:
+            frozen = False
+            p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
+        if frozen:                   # dq = 0, errors as last computed, no limit acted
+            ik = self.ik
+            res = IKResult(ik.q, ik.dq, ik.rcm_error, ik.tip_error, 1.0, False, 0.0,
+                           self._last_roll_error)
+        else:
+            res = self.ik.step(p)
+            self._last_roll_error = res.roll_error
         e_raw, roll_raw, e_s, roll_s = self.tracking.step(self.ik.q, co.position, co.velocity,
                                                           co.rate_mode)
-        sat = self.saturation.step(res, self.ik.q, self.tracking.fk)
-        self.windup.step(res, self.ik.q, co.u)
+        sat = False if frozen else self.saturation.step(res, self.ik.q, self.tracking.fk)
+        if not frozen:
+            self.windup.step(res, self.ik.q, co.u)
+        tripped = hs.check() is not None         # URDF limits, last: q stays at the last safe q
         # the operator's mapping (r0, u0, rho) may change only inside Command.step (the law's
         # own integration and the clutch's latch): anything after it is a mapping shift
         if (law.r0.tolist(), law.u0.tolist(), law.rho.tolist()) != mstate:
@@ -293,9 +321,9 @@ class Pipeline:
             self.velocity_limit_violations += 1
         with self._lock:
             out.t = t
-            out.engaged = co.engaged
-            out.hold = co.hold
-            out.reason = co.reason
+            out.engaged = co.engaged and not tripped
+            out.hold = co.hold or tripped
+            out.reason = "monitor" if tripped else co.reason
             out.rcm_error = res.rcm_error
             out.tip_error = res.tip_error
             out.fault = fault
@@ -372,7 +400,7 @@ class Pipeline:
                        holds=self.command.clutch.holds, synthetic=self._synthetic(),
                        windup_clamps=self.windup.clamps,
                        tracking=self._tracking_report(T[:, 0], T[:, 1], T[:, 2], T[:, 3],
-                                                      T[:, 4], T[:, 5] > 0))
+                                                      T[:, 4], T[:, 5] > 0)) | self.holds.report()
 
     def _tracking_report(self, e_raw, roll_raw, e_s, roll_s, roll_ik, driving) -> dict:
         """The keys against the operator (teleop/tracking.py) and the mechanism counts."""
@@ -448,7 +476,7 @@ class Pipeline:
                 synthetic=self._synthetic(), windup_clamps=self.windup.clamps,
                 tracking=self._tracking_report(res.command_error, res.command_roll_error,
                                                res.smoothed_error, res.smoothed_roll_error,
-                                               res.roll_error, res.reason == ""))
+                                               res.roll_error, res.reason == "")) | self.holds.report()
         return res
 
     def reset_tracking_stats(self) -> None:

@@ -6,6 +6,8 @@ import math
 import os
 import threading
 
+from ..errors import RecordingError
+
 
 class LiveRecorder:
     """The raw stream in the recording format (footteleop.recording.RecordingWriter), row by row.
@@ -19,8 +21,14 @@ class LiveRecorder:
     def __init__(self, path, meta: dict | None = None, sync_s: float = 0.2):
         from ..recording import RecordingWriter
 
-        self.writer = RecordingWriter(path, meta or {}, flush_s=0.0)
+        try:
+            self.writer = RecordingWriter(path, meta or {}, flush_s=0.0)
+        except OSError as exc:     # checked before the run: a full disk, a folder, no permission
+            raise RecordingError(f"{path}: cannot write the recording ({exc.strerror}); free "
+                                 "space or choose another --record path") from None
         self.path = self.writer.path
+        #: why writing stopped mid-run ("" while it works); see live_safety.record
+        self.failed = ""
         self._offset = 0.0
         self._last = -math.inf
         self._stop = threading.Event()
@@ -54,10 +62,33 @@ class LiveRecorder:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(1.0)
-        self.writer.close()
+        try:
+            self.writer.close()
+        except OSError as exc:     # the last rows did not fit (full disk): say so, never raise
+            self.failed = self.failed or f"OSError: {exc.strerror}"
+            self.abandon()
         try:
             os.fsync(self._fd)
         except OSError:
             pass
-        os.close(self._fd)
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+    def abandon(self) -> None:
+        """Stop writing after a failure: drop the unwritten buffer, close without flushing."""
+        fh = self.writer._fh
+        try:
+            # the buffered rows that do not fit go to /dev/null, then the file closes cleanly
+            null = os.open(os.devnull, os.O_WRONLY)
+            try:
+                os.dup2(null, fh.fileno())
+            finally:
+                os.close(null)
+        except (OSError, ValueError):
+            pass
+        try:
+            fh.close()
+        except (OSError, ValueError):
+            pass
 
