@@ -140,6 +140,19 @@ TELEOP = Table({
         "tip_margin_mm": _num(0.0, 1e3, lo_open=True, unit="mm"),
         "roll_margin_deg": _num(0.0, 360.0, lo_open=True, unit="deg"),
     }),
+    # every hold brakes to rest with this profile (trajectory/brake.py)
+    "stop": Table({
+        "a_max": Vec(4, Num(0.0, 1e7, lo_open=True, unit="deg/s^2 | m/s^2")),
+        "j_max": Vec(4, Num(0.0, 1e9, lo_open=True, unit="deg/s^3 | m/s^3")),
+    }),
+    # where the arm cannot follow (teleop/saturation.py)
+    "saturation": Table({
+        "enabled": Bool(),
+        "tip_margin_mm": _num(0.0, 1e3, lo_open=True, unit="mm"),
+        "roll_margin_deg": _num(0.0, 360.0, lo_open=True, unit="deg"),
+    }),
+    # report against the operator's command (teleop/tracking.py)
+    "tracking": Table({"shadow": Bool()}),
 })
 
 

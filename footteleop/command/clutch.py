@@ -64,18 +64,20 @@ class Clutch:
         self.engaged = False
 
     def supervise(self) -> None:
-        """An outer watchdog (the live loop's) supervises the stream from now on: this clutch's
-        own input timeout is switched off, and each of the outer one's trips is reported with
-        :meth:`lose_input`, so ``holds["input_loss"]`` counts exactly those trips."""
-        self.timeout = float("inf")
-        self.watchdog.timeout = float("inf")
+        """An outer watchdog (the live loop's) supervises the stream from now on and reports each
+        of its trips with :meth:`lose_input`. This clutch's own input timeout stays on: it is what
+        holds when samples keep arriving but every one is refused (guard, device model), which
+        no stream watchdog sees. Each loss episode is counted once, whoever noticed it first:
+        ``holds["input_loss"] == watchdog_trips + pipeline_holds["input_loss"]`` in a report."""
+        self.supervised = True
 
     def lose_input(self) -> None:
-        """The outer watchdog tripped: hold for ``input_loss`` (counted once per call), latched
-        until :meth:`engage`."""
+        """The outer watchdog tripped: hold for ``input_loss`` (counted once per episode: not
+        again if this clutch already holds for it), latched until :meth:`engage`."""
         self.engaged = False
         self._lost = True
-        self.holds["input_loss"] += 1
+        if self.reason != "input_loss":
+            self.holds["input_loss"] += 1
         self.reason = "input_loss"
         self._relatch = True
 

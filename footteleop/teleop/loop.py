@@ -109,8 +109,8 @@ class LiveLoop:
         tracker = getattr(source, "_tracker", None)
         if tracker is not None:     # a restart without a session id: only after the watchdog's silence
             tracker.restart_silence = self.config.watchdog_timeout
-        # one input watchdog: the pipeline's clutch counts this one's trips as its input_loss
-        # holds (report: holds.input_loss == watchdog_trips) instead of timing out on its own
+        # the pipeline's clutch counts this watchdog's trips as its input_loss holds, once per
+        # episode (holds.input_loss == watchdog_trips + pipeline_holds.input_loss)
         self._clutch = getattr(getattr(pipeline, "command", None), "clutch", None)
         if self._clutch is not None and hasattr(self._clutch, "supervise"):
             self._clutch.supervise()
