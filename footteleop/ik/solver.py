@@ -169,6 +169,9 @@ class RcmIK:
         self._m_slow, self._m_stop = p["manipulability_slow"], p["manipulability_stop"]
         self._s_min = p["min_scale"]
         self._tip_max, self._roll_max = p["max_tip_step"], p["max_roll_step"]
+        # extra inequality limits on the final step (footteleop.ik.collision.CollisionLimit):
+        # ``limit.apply(ik, q, dq) -> (dq, changed)``, None: none
+        self.limit = None
 
     def _manipulability(self, q) -> float:
         """sqrt(det(Js Js^T)), Js the tip Jacobian with angular rows times ``singular_length``."""
@@ -334,6 +337,9 @@ class RcmIK:
             # 3. guarantee: clip to the box (a no-op unless q started outside the soft box)
             np.maximum(hi, -vs, out=hi)
             np.minimum(np.maximum(dq, np.minimum(lo, hi), out=dq), hi, out=dq)
+        if self.limit is not None:
+            dq, hit = self.limit.apply(self, q, dq)
+            limited = limited or hit
         return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, manip, abs(eroll))
 
     def _combine(self, dqt, dqr, dqp, vs):

@@ -86,6 +86,7 @@ class Scene:
     ik: dict[str, float]               # [ik] section, SI
     trajectory: dict[str, Any]         # [trajectory] section, SI
     path: Path
+    collision: dict[str, Any] = field(default_factory=dict)   # [collision] section, SI
 
     def arm(self, name: str) -> Arm:
         for a in self.arms:
@@ -223,6 +224,28 @@ def _rcm_limits(raw: dict, where: str) -> np.ndarray:
     return lim
 
 
+def _section_collision(raw: dict, where: str) -> dict[str, Any]:
+    """[collision] (footteleop.ik.collision): distances in m, approach_speed in m/s."""
+    c = raw.get("collision", {})
+    out: dict[str, Any] = {}
+    for k in ("enabled", "obstacle_velocity"):
+        if k in c:
+            if not isinstance(c[k], bool):
+                raise ConfigError(f"{where} [collision]: {k} must be true or false, got {c[k]!r}")
+            out[k] = c[k]
+    for k in ("influence_distance", "security_distance", "approach_speed"):
+        if k in c:
+            v = c[k]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+                raise ConfigError(f"{where} [collision]: {k} must be a number >= 0, got {v!r}")
+            out[k] = float(v)
+    d_i, d_s = out.get("influence_distance", 0.02), out.get("security_distance", 0.005)
+    if not d_s < d_i:
+        raise ConfigError(f"{where} [collision]: security_distance ({d_s} m) must be below "
+                          f"influence_distance ({d_i} m)")
+    return out
+
+
 def load_scene(path: str | Path | None = None) -> Scene:
     """Read the scene (default ``robots/scene.toml``) and build the arms. Raises ConfigError/RobotError."""
     path = robot_file(str(path) if path is not None else "scene.toml")
@@ -246,4 +269,5 @@ def load_scene(path: str | Path | None = None) -> Scene:
     }
     return Scene(arms=arms, table=table, patient=patient, pedal=pedal,
                  rcm_limits=_rcm_limits(raw, where), ik=_section_ik(raw, where),
-                 trajectory=_section_trajectory(raw, where), path=Path(path))
+                 trajectory=_section_trajectory(raw, where), path=Path(path),
+                 collision=_section_collision(raw, where))

@@ -115,6 +115,12 @@ class Pipeline:
         self.ik = IKStage(RcmIK(self.arm, self.dt, config=self.scene.ik, rcm_limits=lim),
                           self.arm.q_home)
         self.r_home = self.ik.ik.home_rcm()
+        # collision avoidance: velocity-damper rows in the IK against the other arms (at home
+        # until someone moves them: collision.world.update), the table and the patient
+        from ..ik.collision import collision_for
+
+        self.collision, self.clearance = collision_for(self.scene, self.arm, self.dt)
+        self.ik.ik.limit = self.collision
         self.command = Command(ccfg, self.device.home_forces, self.r_home, self.mapping.zero_band)
         tr = self.scene.trajectory
         self.v_max = np.asarray(tr["v_max"], float)
@@ -248,6 +254,9 @@ class Pipeline:
 
     # ---------------------------------------------------------------- stats
     def reset_stats(self) -> None:
+        if getattr(self, "collision", None) is not None:
+            self.collision.reset()
+            self.clearance.reset()
         self.cycles = 0
         self.joint_limit_violations = 0
         self.velocity_limit_violations = 0
@@ -266,7 +275,16 @@ class Pipeline:
                        cycle_s=cyc, jl=self.joint_limit_violations,
                        vl=self.velocity_limit_violations, faults=self.guard.faults,
                        holds=self.command.clutch.holds, synthetic=self._synthetic(),
-                       windup_clamps=self.windup.clamps)
+                       windup_clamps=self.windup.clamps, clearance=self.clearance_report())
+
+    def clearance_report(self) -> dict | None:
+        """``min_clearance_mm`` since the last reset_stats (None without collision checking)."""
+        if self.collision is None:
+            return None
+        from ..robot.collision import clearance_report
+
+        return {**clearance_report([self.collision.pairs] + self.clearance.sets),
+                **self.collision.counts()}
 
     def _synthetic(self) -> bool | None:
         rec = getattr(self, "recording", None)
@@ -307,6 +325,9 @@ class Pipeline:
         arrive[first[ok]] = np.nonzero(ok)[0]          # newest sample wins if several arrive
         res = RunResult.allocate(n_cyc, len(self.arm.q_home)) if record else None
         jl0, vl0 = self.joint_limit_violations, self.velocity_limit_violations
+        if self.collision is not None:     # min_clearance_mm covers this run
+            self.collision.reset()
+            self.clearance.reset()
         for k in range(n_cyc):
             i = arrive[k]
             o = self.step(F[i] if i >= 0 else None, float(tk[k]))
@@ -323,7 +344,8 @@ class Pipeline:
                 rcm=res.rcm_error, tip=res.tip_error, cycle_s=res.cycle_s,
                 jl=self.joint_limit_violations - jl0, vl=self.velocity_limit_violations - vl0,
                 faults=self.guard.faults, holds=self.command.clutch.holds,
-                synthetic=self._synthetic(), windup_clamps=self.windup.clamps)
+                synthetic=self._synthetic(), windup_clamps=self.windup.clamps,
+                clearance=self.clearance_report())
         return res
 
 
@@ -362,7 +384,7 @@ def _pct(x: np.ndarray, scale: float) -> dict:
 
 
 def summary(n_samples, cycles, mapping, rcm, tip, cycle_s, jl, vl, faults, holds, synthetic,
-            windup_clamps=0):
+            windup_clamps=0, clearance=None):
     """The report dict (units in the key names)."""
     return {
         "samples": int(n_samples),
@@ -377,6 +399,9 @@ def summary(n_samples, cycles, mapping, rcm, tip, cycle_s, jl, vl, faults, holds
         "holds": {k: int(v) for k, v in holds.items()},
         # cycles where the reference was pulled back to what the arm achieved (teleop/windup.py)
         "windup_clamps": int(windup_clamps),
+        # smallest distance arm - arm and arm - table / patient over the run, with the pair
+        # (footteleop.ik.collision; None when [collision] enabled = false)
+        "min_clearance_mm": clearance,
         "cycle_us": ({"p50": float(np.percentile(cycle_s, 50) * 1e6),
                       "p99": float(np.percentile(cycle_s, 99) * 1e6),
                       "max": float(cycle_s.max() * 1e6)} if len(cycle_s) else {}),

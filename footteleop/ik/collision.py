@@ -1,0 +1,212 @@
+"""``CollisionLimit``: velocity-damper inequalities that keep an arm clear of the others.
+
+For every checked pair (footteleop.robot.collision: this arm's capsules against the other arms'
+capsules, the table and the patient) closer than the influence distance d_i, with distance d
+(m), unit normal n from the obstacle's closest point toward this arm's closest axis point p, and
+obstacle velocity v_o at its closest point (m/s), the IK step dq must satisfy (Faverjon &
+Tournassoud 1987, as in pink / mink's collision limits and MoveIt Servo):
+
+    d_dot = n . (J_p dq / dt - v_o)  >=  -xi (d - d_s) / (d_i - d_s)
+    <=>  a dq >= b,   a = n^T J_p = n^T J_lin + (p x n)^T J_ang   (1/rad... m per rad)
+                      b = dt (-xi (d - d_s) / (d_i - d_s) + max(0, n . v_o))   (m)
+
+with J = [J_lin; J_ang] the WORLD Jacobian of p's joint (Pinocchio's ``data.J``: the velocity
+of the point at the world origin, so v_p = v_O + omega x p), columns beyond that joint zero.
+Inside d_i the approach speed falls linearly from xi to 0 at the security distance d_s; below
+d_s, b > 0 and the arm must move away. The other arms (the hand arms) move as they are driven:
+their motion enters as a known velocity, and only when it closes the gap (max(0, .)), so an
+obstacle moving away never licenses a faster approach. This arm yields; the others never do.
+
+How the inequalities enter the ranked IK (footteleop.ik.solver) without breaking the RCM: the
+solver's step dq0 (all levels, all limits) is kept whenever it satisfies every row. Otherwise dq
+is the projection of dq0 onto the rows, with the RCM rows held as equalities and the joint box
+as bounds, in the metric of the remaining task rows (tip position and roll, as weighted in the
+solver):
+
+    min_dq 1/2 (dq - dq0)^T (J_t^T J_t + eps I) (dq - dq0)
+    s.t.   J_rcm dq = J_rcm dq0,   a_k dq >= b_k,   max(q_lo - q, -v dt) <= dq <= min(q_hi - q, v dt)
+
+a 7-variable QP solved by daqp (dual active set) only in cycles where a pair is inside d_i and
+dq0 violates a row: so the incision is kept (to first order, as the solver keeps it), the tip
+gives way first, and the posture takes up the rest. If the QP is infeasible (the RCM leaves no
+direction away) the RCM equality is made soft (weight ``rcm_soft``); if that too fails the arm
+holds (dq = 0 within the box) and the cycle is counted in ``infeasible``.
+
+Units: d, d_i, d_s m; xi m/s; dt s; dq rad.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+DEFAULTS = {"enabled": True, "influence_distance": 0.020, "security_distance": 0.005,
+            "approach_speed": 0.10, "obstacle_velocity": True, "eps": 1e-6, "rcm_soft": 1e4}
+
+
+class CollisionLimit:
+    """Velocity-damper rows for arm ``name`` of ``world`` (footteleop.robot.CollisionWorld).
+
+    ``config``: the [collision] section of robots/scene.toml (SI); see DEFAULTS. After each
+    :meth:`apply`: ``contacts`` (the pairs inside d_i at the input q). Running figures:
+    ``run_min`` (m) and ``label`` (the closest pair so far), ``active`` (cycles with a pair
+    inside d_i), ``projected`` (cycles the QP changed the step), ``infeasible``.
+    """
+
+    def __init__(self, world, name: str, dt: float = 1e-3, config: dict | None = None,
+                 **overrides):
+        p = {**DEFAULTS, **(config or {}), **overrides}
+        self.params = p
+        self.d_i, self.d_s = float(p["influence_distance"]), float(p["security_distance"])
+        if not (0.0 <= self.d_s < self.d_i):
+            from ..errors import ConfigError
+
+            raise ConfigError(f"[collision]: need 0 <= security_distance ({self.d_s}) < "
+                              f"influence_distance ({self.d_i}) (m)")
+        self.xi = float(p["approach_speed"])
+        self.dt = float(dt)
+        self.obstacle_velocity = bool(p["obstacle_velocity"])
+        self.eps, self.rcm_soft = float(p["eps"]), float(p["rcm_soft"])
+        self.world, self.name = world, name
+        self.pairs = world.pairs(name)
+        self.bodies = world.arms[name]
+        self.rho = self._reach(self.bodies)
+        self._rho_l = self.rho.tolist()
+        self.moved = 0.0
+        self._q_last = None
+        self.contacts: list = []
+        self.active = self.projected = self.infeasible = 0
+        self._eye = np.eye(self.bodies.arm.model.nv)
+
+    @staticmethod
+    def _reach(bodies) -> np.ndarray:
+        """rho (nq,): rho_i bounds the distance from joint i's axis to any capsule axis point
+        moved by joint i, in every configuration (m): the chain of joint offsets from joint i to
+        the capsule's joint plus the farther capsule end. Then a step dq moves every axis point
+        by at most sum_i |dq_i| rho_i (rotations about axes at most rho_i away)."""
+        m = bodies.arm.model
+        off = [float(np.linalg.norm(m.jointPlacements[j].translation)) for j in range(m.njoints)]
+        rho = np.zeros(m.nq)
+        for c in bodies.caps:
+            if c.joint == 0:
+                continue
+            end = max(float(np.linalg.norm(c.a)), float(np.linalg.norm(c.b)))
+            for i in range(1, c.joint + 1):
+                rho[i - 1] = max(rho[i - 1], sum(off[i + 1:c.joint + 1]) + end)
+        return rho
+
+    @property
+    def run_min(self) -> float:
+        """m: the smallest distance of this arm's pairs so far (footteleop.robot.PairSet)."""
+        return self.pairs.run_min
+
+    @property
+    def label(self) -> str:
+        return self.pairs.label
+
+    def reset(self) -> None:
+        """Start a new run of statistics (the pair bounds stay valid)."""
+        self.pairs.reset_min()
+        self.active = self.projected = self.infeasible = 0
+
+    # ------------------------------------------------------------------ distances
+    def _ends(self, data):
+        """i -> world endpoints (a, b) of capsule i from ``data`` after forward kinematics."""
+        caps, oMi = self.bodies.caps, data.oMi
+        homs = {}
+
+        def ends(i):
+            c = caps[i]
+            H = homs.get(c.joint)
+            if H is None:
+                H = homs[c.joint] = oMi[c.joint].homogeneous.tolist()
+            r0, r1, r2 = H[0], H[1], H[2]
+            a, b = c.a.tolist(), c.b.tolist()
+            return ([r[0] * a[0] + r[1] * a[1] + r[2] * a[2] + r[3] for r in (r0, r1, r2)],
+                    [r[0] * b[0] + r[1] * b[1] + r[2] * b[2] + r[3] for r in (r0, r1, r2)])
+        return ends
+
+    def update(self, q, data) -> list:
+        """Contacts inside d_i at q (data: forward kinematics at q done). Adds the motion bound
+        sum_i |q_i - q_last_i| rho_i to ``moved`` first (any jump of q is covered)."""
+        ql = q.tolist()
+        if self._q_last is not None:
+            self.moved += sum(abs(x - y) * r for x, y, r in zip(ql, self._q_last, self._rho_l))
+        self._q_last = ql
+        self.contacts = self.pairs.query(self._ends(data), self.moved, self.d_i)
+        return self.contacts
+
+    # ------------------------------------------------------------------ inequalities
+    def compute_qp_inequalities(self, data) -> tuple[np.ndarray, np.ndarray]:
+        """(G, h) with G dq <= h (rows of -a dq <= -b) for the current ``contacts``; pink's
+        ``Limit.compute_qp_inequalities`` shape. ``data``: joint Jacobians at q computed."""
+        n = len(self.contacts)
+        G, h = np.zeros((n, self._eye.shape[0])), np.zeros(n)
+        J = data.J
+        Jl, Ja = J[:3], J[3:]
+        rate = self.xi * self.dt / (self.d_i - self.d_s)
+        for k, c in enumerate(self.contacts):
+            nx, ny, nz = c.n
+            px, py, pz = c.p
+            pn = (py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
+            j = int(self.bodies.joint_l[c.body])
+            G[k, :j] = -(nx * Jl[0, :j] + ny * Jl[1, :j] + nz * Jl[2, :j]
+                         + pn[0] * Ja[0, :j] + pn[1] * Ja[1, :j] + pn[2] * Ja[2, :j])
+            vo = c.v_other[0] * nx + c.v_other[1] * ny + c.v_other[2] * nz
+            approach = max(0.0, vo) * self.dt if self.obstacle_velocity else 0.0
+            h[k] = rate * (c.d - self.d_s) - approach           # -b
+        return G, h
+
+    def apply(self, ik, q, dq) -> tuple[np.ndarray, bool]:
+        """The step dq0 of ``ik`` (footteleop.ik.RcmIK, state of this cycle) made to satisfy
+        the rows: (dq, changed)."""
+        if not self.update(q, ik.data):
+            return dq, False
+        self.active += 1
+        G, h = self.compute_qp_inequalities(ik.data)
+        if (G @ dq <= h + 1e-12).all():
+            return dq, False
+        import daqp  # only when a row bites
+
+        self.projected += 1
+        vs = ik.v_step
+        hi = np.maximum(np.minimum(ik._ph, vs), -vs)
+        lo = np.minimum(np.maximum(ik._pl, -vs), hi)
+        Jw = ik._Jw
+        Jt, Jr = Jw[2:], Jw[:2]
+        H = Jt.T @ Jt + self.eps * self._eye
+        f = -(H @ dq)
+        r = Jr @ dq
+        A = np.vstack([Jr, G])
+        bu = np.concatenate([hi, r, h])
+        bl = np.concatenate([lo, r, np.full(len(h), -1e30)])
+        sense = np.zeros(len(bu), dtype=np.int32)
+        sense[len(hi):len(hi) + 2] = 5
+        x, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense)
+        if flag < 1:                               # no step keeps the RCM: make it soft
+            Hs = H + self.rcm_soft * (Jr.T @ Jr)
+            x, _, flag, _ = daqp.solve(Hs, -(Hs @ dq), G, np.concatenate([hi, h]),
+                                       np.concatenate([lo, np.full(len(h), -1e30)]))
+        if flag < 1:
+            self.infeasible += 1
+            return np.clip(np.zeros_like(dq), lo, hi), True
+        return np.clip(np.asarray(x, float), lo, hi), True
+
+    def counts(self) -> dict:
+        """Cycles with a pair inside d_i, cycles the QP changed the step, infeasible cycles."""
+        return {"active_cycles": int(self.active), "projected_cycles": int(self.projected),
+                "infeasible_cycles": int(self.infeasible)}
+
+
+def collision_for(scene, arm, dt: float):
+    """(CollisionLimit for ``arm`` of ``scene``, Clearance of the other pairs) from the scene's
+    [collision] section, or (None, None) when it says ``enabled = false``. The other arms stand
+    at q_home until someone moves them (``limit.world.update``)."""
+    cfg = getattr(scene, "collision", None) or {}
+    if not cfg.get("enabled", True):
+        return None, None
+    from ..robot.collision import Clearance, CollisionWorld
+
+    world = CollisionWorld(scene)
+    return CollisionLimit(world, arm.name, dt, config=cfg), Clearance(world, exclude=arm.name)
