@@ -58,6 +58,7 @@ def tracking(quick: bool) -> dict:
     rcm, tip = [], []
     jl = vl = cycles = 0
     per = {}
+    clear = None        # the smallest min_clearance_mm over the replays (with its subject)
     for f in _cohort(quick):
         rec = read_recording(f)
         pipe = Pipeline.from_recording(rec)          # model fitted on the whole set 1
@@ -73,10 +74,15 @@ def tracking(quick: bool) -> dict:
                             "rcm_max_m": float(res.rcm_error.max()),
                             "tip_max_m": float(res.tip_error.max()),
                             "joint_limit_violations": rep["joint_limit_violations"],
-                            "faults": rep["faults"]}
+                            "faults": rep["faults"],
+                            "min_clearance_mm": rep.get("min_clearance_mm")}
+        c = rep.get("min_clearance_mm")
+        if c and c.get("min") is not None and (clear is None or c["min"] < clear["min"]):
+            clear = {**c, "subject": rec.subject}
     # summarize() takes ns and a scale; pass metres with scale 1e3 -> mm
     to_mm = lambda x: summarize(np.concatenate(x), scale=1e3, unit="mm").as_dict()  # noqa: E731
     return {"rcm_error_mm": to_mm(rcm), "tip_error_mm": to_mm(tip),
             "joint_limit_violations": int(jl), "velocity_limit_violations": int(vl),
             "cycles": int(cycles), "subjects": len(per), "per_subject": per,
+            "min_clearance_mm": clear,
             "replay": f"first {QUICK_REPLAY_S:g} s of subject01" if quick else "whole recordings"}

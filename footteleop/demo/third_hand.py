@@ -198,6 +198,8 @@ class ThirdHand:
         foot = stats[self.foot.name]
         hands = [(h, stats[h.name], np.zeros(4)) for h in self.hand_arms]
         cycle = np.zeros(n_cyc)
+        # the foot arm's IK keeps clear of the hand arms where they are now (footteleop.ik.collision)
+        world = pipe.collision.world if pipe.collision is not None else None
         period = 1.0 / publish_hz
         last_pub = -math.inf
         samples, last_i, lag_max, k_done, engages, driving = 0, -1, 0.0, 0, 0, 0
@@ -227,6 +229,10 @@ class ThirdHand:
                     a = perf()
                     q = h.step(poses.get(h.name, zero))
                     st.record(k, h.rcm_error, h.tip_error, q, perf() - a)
+                    if world is not None:
+                        world.update(h.name, q, t)
+                if world is not None:
+                    pipe.clearance.observe()      # hand - hand, hand - table / patient
                 if publish is not None:
                     now = perf()
                     if now - last_pub >= period:
@@ -282,6 +288,8 @@ class ThirdHand:
             "rcm_error_mm": worst(per_arm, "rcm_error_mm"),
             "tracking_error_mm": worst(per_arm, "tracking_error_mm"),
             "joint_limit_violations": int(sum(a["joint_limit_violations"] for a in per_arm.values())),
+            # smallest distance between two arms / an arm and the table or patient, over the run
+            "min_clearance_mm": pipe.clearance_report(),
             "cycle_us": timing(cycle),
             "wall_s": float(wall),
             "max_lag_ms": float(lag_max * 1e3) if self.opts.speed > 0 else None,

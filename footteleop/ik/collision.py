@@ -32,6 +32,10 @@ gives way first, and the posture takes up the rest. If the QP is infeasible (the
 direction away) the RCM equality is made soft (weight ``rcm_soft``); if that too fails the arm
 holds (dq = 0 within the box) and the cycle is counted in ``infeasible``.
 
+The rows use d_s + ``margin`` (0.1 mm) in place of d_s: they are first order, and an arm that
+slides along an obstacle at the rows' limit loses distance to second order every cycle (without
+the margin the instrument course of footteleop.ik.course ends 21 um inside d_s).
+
 Units: d, d_i, d_s m; xi m/s; dt s; dq rad.
 """
 
@@ -42,7 +46,8 @@ import math
 import numpy as np
 
 DEFAULTS = {"enabled": True, "influence_distance": 0.020, "security_distance": 0.005,
-            "approach_speed": 0.10, "obstacle_velocity": True, "eps": 1e-6, "rcm_soft": 1e4}
+            "approach_speed": 0.10, "obstacle_velocity": True, "eps": 1e-6, "rcm_soft": 1e4, "primal_tol": 1e-10,
+            "margin": 1e-4}
 
 
 class CollisionLimit:
@@ -68,6 +73,13 @@ class CollisionLimit:
         self.dt = float(dt)
         self.obstacle_velocity = bool(p["obstacle_velocity"])
         self.eps, self.rcm_soft = float(p["eps"]), float(p["rcm_soft"])
+        # daqp's primal tolerance is in the rows' units (m per step): its default 1e-6 m would
+        # let the arm creep ~1 um per cycle past the rows, an equilibrium ~0.15 mm inside d_s
+        self.tol = float(p["primal_tol"])
+        # the rows aim at d_s + margin: first-order rows let the arm slide along an obstacle,
+        # and sliding loses distance to second order each cycle (21 um below d_s on the
+        # instrument course, footteleop.ik.course, without it)
+        self.margin = float(p["margin"])
         self.world, self.name = world, name
         self.pairs = world.pairs(name)
         self.bodies = world.arms[name]
@@ -155,7 +167,7 @@ class CollisionLimit:
                          + pn[0] * Ja[0, :j] + pn[1] * Ja[1, :j] + pn[2] * Ja[2, :j])
             vo = c.v_other[0] * nx + c.v_other[1] * ny + c.v_other[2] * nz
             approach = max(0.0, vo) * self.dt if self.obstacle_velocity else 0.0
-            h[k] = rate * (c.d - self.d_s) - approach           # -b
+            h[k] = rate * (c.d - self.d_s - self.margin) - approach   # -b
         return G, h
 
     def apply(self, ik, q, dq) -> tuple[np.ndarray, bool]:
@@ -183,11 +195,12 @@ class CollisionLimit:
         bl = np.concatenate([lo, r, np.full(len(h), -1e30)])
         sense = np.zeros(len(bu), dtype=np.int32)
         sense[len(hi):len(hi) + 2] = 5
-        x, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense)
+        x, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense, primal_tol=self.tol)
         if flag < 1:                               # no step keeps the RCM: make it soft
             Hs = H + self.rcm_soft * (Jr.T @ Jr)
             x, _, flag, _ = daqp.solve(Hs, -(Hs @ dq), G, np.concatenate([hi, h]),
-                                       np.concatenate([lo, np.full(len(h), -1e30)]))
+                                       np.concatenate([lo, np.full(len(h), -1e30)]),
+                                       primal_tol=self.tol)
         if flag < 1:
             self.infeasible += 1
             return np.clip(np.zeros_like(dq), lo, hi), True

@@ -52,8 +52,15 @@ def segment_segment(a1, b1, a2, b2):
             s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
         else:
             B = d1x * d2x + d1y * d2y + d1z * d2z
-            den = A * E - B * B
-            s = (B * F - C * E) / den if den > _EPS * A * E else 0.0   # parallel: any s, take 0
+            # the line solution s = ((a2 - a1) x d2) . n / |n|^2, n = d1 x d2, written with
+            # cross products: A E - B^2 and B F - C E lose ~all digits for near-parallel pairs
+            nx, ny, nz = d1y * d2z - d1z * d2y, d1z * d2x - d1x * d2z, d1x * d2y - d1y * d2x
+            den = nx * nx + ny * ny + nz * nz
+            if den > 1e-24 * A * E:
+                ux, uy, uz = ry * d2z - rz * d2y, rz * d2x - rx * d2z, rx * d2y - ry * d2x
+                s = -(ux * nx + uy * ny + uz * nz) / den
+            else:
+                s = 0.0                                   # parallel: any s, take 0
             s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
             t = (B * s + F) / E
             if t < 0.0:

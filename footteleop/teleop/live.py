@@ -534,6 +534,7 @@ class LiveLoop:
             "recording": ({"path": str(self.recorder.path), "samples": self.recorder.count}
                           if self.recorder is not None else None),
             "pipeline": pr,
+            "min_clearance_mm": pr.get("min_clearance_mm"),   # also top level (issue 11)
         }
 
 
