@@ -35,6 +35,10 @@ def latency_goals(rows: dict) -> list[dict]:
         _goal("scene_p99", "scene p99 <= 400 us", _get(rows, "scene_cycle_us", "p99"), 400.0, le),
         _goal("ik_vs_pink", "IK p50 <= 0.5x Pink p50", _get(rows, "ik_us", "median"),
               None if pink is None else 0.5 * pink, le),
+        _goal("ik_collision", "IK with collision p50 <= 2x IK p50 (same run)",
+              _get(rows, "ik_collision_us", "median"),
+              None if _get(rows, "ik_plain_us", "median") is None
+              else 2.0 * _get(rows, "ik_plain_us", "median"), le),
         _goal("step_delay", "step delay <= 25 ms", sd_ours, 25.0, le),
         _goal("step_delay_paper", "step delay <= 0.3x paper's", sd_ours,
               None if sd_paper is None else 0.3 * sd_paper, le),

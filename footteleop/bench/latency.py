@@ -8,6 +8,8 @@ Rows (each a Summary of perf_counter_ns samples, or ``{"error": ...}`` if a stag
   ``footteleop.teleop.Pipeline.step``.
 - ``scene_cycle_us``: the three arms in one cycle.
 - ``ik_us`` / ``peer_pink_us``: one IK step, ours and Pink's (daqp), same targets, same limits.
+- ``ik_collision_us`` (+ ``ik_plain_us``, ``collision_distance_us``, ``ik_collision_active_us``):
+  the IK step with collision avoidance, interleaved with the plain step (footteleop.bench.collision).
 - ``step_delay_ms`` / ``rest_jitter``: ours vs the paper's moving average of 9 at 50 Hz.
 - ``hil_udp_us``: emulator send -> joint command over loopback UDP at 1 kHz.
 """
@@ -250,6 +252,11 @@ def run_latency(quick: bool = False, progress=None) -> dict:
     say("ik_us / peer_pink_us")
     pair = _row(bench_ik_pair, n_of("ik", quick))
     rows.update(pair if "ik_us" in pair else {"ik_us": pair, "peer_pink_us": pair})
+    say("ik_collision_us / collision_distance_us")
+    from .collision import bench_ik_collision
+
+    coll = _row(bench_ik_collision, n_of("ik", quick))
+    rows.update(coll if "ik_collision_us" in coll else {"ik_collision_us": coll})
     say("step_delay_ms / rest_jitter")
     delay = _row(bench_step_delay, 1 if quick else 5, ("x",) if quick else tuple(STEP_AXES))
     if "step_delay_ms" in delay:

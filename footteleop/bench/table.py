@@ -79,7 +79,7 @@ def _pair_cells(name: str, row: dict, unit: str) -> list[str]:
 
 #: The goals judged on each latency row (goals.latency_goals names).
 ROW_GOALS = {"cycle_us": ("cycle_p99", "cycle_p50_floor"), "scene_cycle_us": ("scene_p99",),
-             "ik_us": ("ik_vs_pink",), "step_delay_ms": ("step_delay", "step_delay_paper"),
+             "ik_us": ("ik_vs_pink",), "ik_collision_us": ("ik_collision",), "step_delay_ms": ("step_delay", "step_delay_paper"),
              "rest_jitter": ("rest_jitter",), "hil_udp_us": ("udp_p99",)}
 
 
@@ -164,6 +164,10 @@ LATENCY_MD = [  # (row, label, goal names)
     ("scene_cycle_us", "three arms in one cycle, 1 kHz paced", ("scene_p99",)),
     ("ik_us", "our RCM IK step", ("ik_vs_pink",)),
     ("peer_pink_us", "Pink + daqp, same targets and limits", ()),
+    ("ik_collision_us", "IK step with collision avoidance (beside `ik_plain_us`, same run)", ("ik_collision",)),
+    ("ik_plain_us", "... the plain IK step, interleaved with it", ()),
+    ("collision_distance_us", "... the collision distances alone", ()),
+    ("ik_collision_active_us", "... with a pair inside 20 mm (collision course, QP active)", ()),
     ("hil_udp_us", "emulator send -> joint command, loopback UDP at 1 kHz", ("udp_p99",)),
 ]
 

@@ -84,9 +84,11 @@ class CollisionLimit:
         self.pairs = world.pairs(name)
         self.bodies = world.arms[name]
         self.rho = self._reach(self.bodies)
-        self._rho_l = self.rho.tolist()
         self.moved = 0.0
         self._q_last = None
+        self._data = None
+        self._homs: dict = {}
+        self._local = [(c.a.tolist(), c.b.tolist()) for c in self.bodies.caps]
         self.contacts: list = []
         self.active = self.projected = self.infeasible = 0
         self._eye = np.eye(self.bodies.arm.model.nv)
@@ -125,29 +127,40 @@ class CollisionLimit:
     # ------------------------------------------------------------------ distances
     def _ends(self, data):
         """i -> world endpoints (a, b) of capsule i from ``data`` after forward kinematics."""
-        caps, oMi = self.bodies.caps, data.oMi
-        homs = {}
+        self._data = data
+        self._homs.clear()
+        return self._ends_at
 
-        def ends(i):
-            c = caps[i]
-            H = homs.get(c.joint)
-            if H is None:
-                H = homs[c.joint] = oMi[c.joint].homogeneous.tolist()
-            r0, r1, r2 = H[0], H[1], H[2]
-            a, b = c.a.tolist(), c.b.tolist()
-            return ([r[0] * a[0] + r[1] * a[1] + r[2] * a[2] + r[3] for r in (r0, r1, r2)],
-                    [r[0] * b[0] + r[1] * b[1] + r[2] * b[2] + r[3] for r in (r0, r1, r2)])
-        return ends
+    def _ends_at(self, i):
+        """World endpoints (a, b) of capsule i (lists of 3 floats) at the last update's data; a
+        joint's placement is read once per update, and only for the pairs evaluated."""
+        c = self.bodies.caps[i]
+        H = self._homs.get(c.joint)
+        if H is None:
+            H = self._homs[c.joint] = self._data.oMi[c.joint].homogeneous.tolist()
+        r0, r1, r2 = H[0], H[1], H[2]
+        a, b = self._local[i]
+        return ([r[0] * a[0] + r[1] * a[1] + r[2] * a[2] + r[3] for r in (r0, r1, r2)],
+                [r[0] * b[0] + r[1] * b[1] + r[2] * b[2] + r[3] for r in (r0, r1, r2)])
 
     def update(self, q, data) -> list:
         """Contacts inside d_i at q (data: forward kinematics at q done). Adds the motion bound
         sum_i |q_i - q_last_i| rho_i to ``moved`` first (any jump of q is covered)."""
-        ql = q.tolist()
         if self._q_last is not None:
-            self.moved += sum(abs(x - y) * r for x, y, r in zip(ql, self._q_last, self._rho_l))
-        self._q_last = ql
-        self.contacts = self.pairs.query(self._ends(data), self.moved, self.d_i)
+            d = np.subtract(q, self._q_last)
+            self.moved += float(np.abs(d, out=d) @ self.rho)
+            self._q_last[:] = q
+        else:
+            self._q_last = np.array(q, float)
+        self.contacts = self.pairs.query(self._ends(data), self.moved, self.d_i, track=False)
         return self.contacts
+
+    def observe(self) -> None:
+        """Bring ``run_min`` up to date at the q of the last :meth:`update` (the report's exact
+        minimum: pairs that could be below it are evaluated). Outside the IK step: the rows
+        need only the pairs inside d_i, the report needs the closest pair wherever it is."""
+        if self._q_last is not None:
+            self.pairs.query(self._ends_at, self.moved, self.d_i, track=True)
 
     # ------------------------------------------------------------------ inequalities
     def compute_qp_inequalities(self, data) -> tuple[np.ndarray, np.ndarray]:

@@ -50,8 +50,11 @@ def _place(scene, world, name, p, steps=3000):
 
 def run_course(scene, kind: str = "instrument", avoid: bool = True, ramp_s: float = 2.0,
                hold_s: float = 1.0, overshoot: float = 0.03, depth: float = 0.30,
-               meet=MEET, config: dict | None = None) -> dict:
-    """Run one course at 1 kHz; figures in m (see the module docstring)."""
+               meet=MEET, config: dict | None = None, clock: bool = False) -> dict:
+    """Run one course at 1 kHz; figures in m (see the module docstring). ``clock``: also
+    return each step's time (``step_ns``) and whether a pair was inside d_i (``active_mask``)."""
+    import time
+
     from ..robot.collision import CollisionWorld
     from .collision import CollisionLimit
     from .solver import RcmIK
@@ -79,8 +82,15 @@ def run_course(scene, kind: str = "instrument", avoid: bool = True, ramp_s: floa
     n_ramp, n = int(ramp_s * 1e3), int((ramp_s + hold_s) * 1e3)
     q = foot.q_home.copy()
     rcm_max, res = 0.0, None
+    step_ns, mask = [], []
     for k in range(n + 1):
-        res = ik.step(q, line(min(1.0, k / n_ramp)))
+        r = line(min(1.0, k / n_ramp))
+        a0, t0 = lim.active, time.perf_counter_ns()
+        res = ik.step(q, r)
+        step_ns.append(time.perf_counter_ns() - t0)
+        mask.append(lim.active > a0)
+        if avoid:
+            lim.observe()
         rcm_max = max(rcm_max, res.rcm_error)
         if k == n:
             break               # the last step's input q is the course's last configuration
@@ -88,9 +98,14 @@ def run_course(scene, kind: str = "instrument", avoid: bool = True, ramp_s: floa
         if not avoid:
             pin.forwardKinematics(foot.model, data, q)
             lim.update(q, data)
+            lim.observe()
     if avoid:                   # the distances at the final q too
         pin.forwardKinematics(foot.model, data, q)
         lim.update(q, data)
-    return {"course": kind, "avoid": bool(avoid), "min_clearance": lim.run_min,
-            "pair": lim.label, "rcm_error_max": rcm_max, "tip_error_final": res.tip_error,
-            **lim.counts()}
+        lim.observe()
+    out = {"course": kind, "avoid": bool(avoid), "min_clearance": lim.run_min,
+           "pair": lim.label, "rcm_error_max": rcm_max, "tip_error_final": res.tip_error,
+           **lim.counts()}
+    if clock:
+        out.update(step_ns=step_ns, active_mask=mask)
+    return out

@@ -106,6 +106,9 @@ class ArmBodies:
                                 np.sqrt(((B - self.B) ** 2).sum(axis=1)).max()))
         self.A[:], self.B[:] = A, B
         self.t = t
+        # as lists for the float distance code (one conversion per update, not per pair)
+        self.Al, self.Bl = self.A.tolist(), self.B.tolist()
+        self.VAl, self.VBl = self.VA.tolist(), self.VB.tolist()
 
 
 class Box(NamedTuple):
@@ -152,12 +155,12 @@ class CollisionWorld:
         return a.fixed[:, None] & b.fixed[None, :]
 
     def _capsule_pair(self, me: ArmBodies, i, a, b, o: ArmBodies, j) -> Contact:
-        oa, ob = o.A[j].tolist(), o.B[j].tolist()
+        oa, ob = o.Al[j], o.Bl[j]
         dist, s, t = segment_segment(a, b, oa, ob)
         p = (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2]))
         x = (oa[0] + t * (ob[0] - oa[0]), oa[1] + t * (ob[1] - oa[1]), oa[2] + t * (ob[2] - oa[2]))
         n = _unit(p, x)
-        va, vb = o.VA[j].tolist(), o.VB[j].tolist()
+        va, vb = o.VAl[j], o.VBl[j]
         v = tuple((1.0 - t) * va[k] + t * vb[k] for k in range(3))
         return Contact(dist - me.radius_l[i] - o.radius_l[j], i, s, p, n,
                        f"{o.name}.{o.names[j]}", v)
@@ -240,21 +243,27 @@ class PairSet:
         A, B = self.me.A.tolist(), self.me.B.tolist()
         return lambda i: (A[i], B[i])
 
-    def query(self, ends, moved_row: float, threshold: float) -> list:
+    def query(self, ends, moved_row: float, threshold: float, track: bool = True) -> list:
         """Contacts (footteleop.robot.collision.Contact) with d < threshold (m) at the current
         state. ``ends(i)`` -> (a, b): the row capsule i's world endpoints now (called only for
-        the pairs evaluated); ``moved_row``: the row arm's cumulative motion bound (m)."""
+        the pairs evaluated); ``moved_row``: the row arm's cumulative motion bound (m).
+        ``track``: also evaluate every pair that could be below the minima (exact run minima);
+        without it only the pairs that could be below ``threshold`` (the IK's need), and the
+        minima are updated from those alone."""
         mc = [m.moved for m in self._movers]
         # thresholds of the arm - arm and the arm - box columns (finite: base is +inf where
         # a pair is excluded and must stay so)
-        ta = min(threshold if threshold > self.arm_min else self.arm_min, 1e9)
-        te = min(threshold if threshold > self.env_min else self.env_min, 1e9)
+        if track:
+            ta = min(threshold if threshold > self.arm_min else self.arm_min, 1e9)
+            te = min(threshold if threshold > self.env_min else self.env_min, 1e9)
+        else:
+            ta = te = threshold
         if self._base_min - moved_row - (max(mc) if mc else 0.0) >= (ta if ta > te else te):
             return []                            # no pair can be below its threshold
         mcol = np.array(mc + [0.0])[self._owner]
         LB = self.base - moved_row
         LB -= mcol
-        LB -= np.where(self._is_box, te, ta)
+        LB -= np.where(self._is_box, te, ta) if ta != te else ta
         todo = np.flatnonzero(LB.reshape(-1) < 0.0).tolist()
         out = []
         w, me, name = self.world, self.me, self.name

@@ -203,6 +203,8 @@ class Pipeline:
                 co = cmd.step(t, fault=True)
         p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
         res = self.ik.step(p)
+        if self.collision is not None:
+            self.collision.observe()          # min_clearance_mm at this cycle's input q
         self.windup.step(res, self.ik.q, co.u)
         # limit bookkeeping (counts of cycles with any violation), checked independently of
         # the IK; a loop over 7 floats costs less than NumPy comparisons and reductions
