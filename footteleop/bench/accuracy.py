@@ -50,6 +50,23 @@ def direction_accuracy(quick: bool) -> dict:
             "synthetic": res["synthetic"], "fit_on": "set1 (single1 block)"}
 
 
+def _smallest(acc: dict | None, c: dict | None, subject: str) -> dict | None:
+    """Merge one replay's ``min_clearance_mm`` into the cohort's: the smallest of each kind
+    (arm - arm, arm - table/patient, either), with its pair and subject."""
+    if not c or c.get("min") is None:
+        return acc
+    acc = dict(acc or {"min": None})
+    for key, pair in (("min", "pair"), ("arm_arm", "arm_arm_pair"),
+                      ("arm_environment", "arm_environment_pair")):
+        v = c.get(key)
+        if v is not None and (acc.get(key) is None or v < acc[key]):
+            acc[key], acc[pair], acc[key + "_subject"] = v, c.get(pair), subject
+    acc["subject"] = acc.get("min_subject")
+    for k in ("active_cycles", "projected_cycles", "infeasible_cycles"):
+        acc[k] = acc.get(k, 0) + int(c.get(k, 0))
+    return acc
+
+
 def tracking(quick: bool) -> dict:
     """RCM / tip error and limit violations over every subject's replay (default mapping)."""
     from footteleop.recording import read_recording
@@ -76,9 +93,7 @@ def tracking(quick: bool) -> dict:
                             "joint_limit_violations": rep["joint_limit_violations"],
                             "faults": rep["faults"],
                             "min_clearance_mm": rep.get("min_clearance_mm")}
-        c = rep.get("min_clearance_mm")
-        if c and c.get("min") is not None and (clear is None or c["min"] < clear["min"]):
-            clear = {**c, "subject": rec.subject}
+        clear = _smallest(clear, rep.get("min_clearance_mm"), rec.subject)
     # summarize() takes ns and a scale; pass metres with scale 1e3 -> mm
     to_mm = lambda x: summarize(np.concatenate(x), scale=1e3, unit="mm").as_dict()  # noqa: E731
     return {"rcm_error_mm": to_mm(rcm), "tip_error_mm": to_mm(tip),

@@ -134,6 +134,11 @@ def accuracy_lines(result: dict) -> list[str]:
     else:
         out += ["  " + x for x in grid(["quantity", "median", "p99", "max", "n"],
                                        [row_cells(k, t[k])[:5] for k in ("rcm_error_mm", "tip_error_mm")])]
+        c = t.get("min_clearance_mm")
+        if c:
+            out.append(f"  min clearance: {fmt(c.get('min'), 1)} mm ({c.get('pair')}, {c.get('subject')}); "
+                       f"arm - arm {fmt(c.get('arm_arm'), 1)} mm, arm - table/patient "
+                       f"{fmt(c.get('arm_environment'), 1)} mm (hand arms at home)")
         out.append(f"  joint-limit violations: {t['joint_limit_violations']} of {fmt(t['cycles'])} cycles "
                    f"(velocity-limit: {t['velocity_limit_violations']}); {t['subjects']} subject(s), "
                    f"{t['replay']}; paper: no robot, no figure")
@@ -234,6 +239,12 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
             x = t[key]
             out.append(f"| {label} | {_mm(x['median'])} | {_mm(x['p99'])} | {_mm(x['max'])} |")
         out.append(f"| joint-limit violations (cycles) | {t['joint_limit_violations']} | | |")
+        c = t.get("min_clearance_mm")
+        if c:      # footteleop.ik.collision; the hand arms stand at home in these replays
+            out.append(f"| min clearance arm - arm, hand arms at home (smallest; pair) | "
+                       f"{_mm(c.get('arm_arm'))} | | {c.get('arm_arm_pair')} |")
+            out.append(f"| min clearance arm - table / patient (smallest; pair) | "
+                       f"{_mm(c.get('arm_environment'))} | | {c.get('arm_environment_pair')} |")
     gs = lat["goals"]
     met = [g for g in gs if g["met"]]
     missed = [g for g in gs if g["met"] is False]
