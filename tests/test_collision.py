@@ -232,18 +232,23 @@ def test_jacobian_row_matches_finite_difference(scene):
 
 
 # ------------------------------------------------------------------ the collision course
-@pytest.mark.parametrize("kind", ["instrument", "table"])
+COURSES = {"instrument": {}, "table": {},
+           # the hand arm drives at the foot arm, which only holds its home target
+           "moving": {"ramp_s": 0.5, "hold_s": 2.5, "hand_speed": 0.04}}
+
+
+@pytest.mark.parametrize("kind", list(COURSES))
 def test_collision_course_keeps_clearance_and_rcm(scene, kind):
     from footteleop.ik.course import run_course
 
-    free = run_course(scene, kind, avoid=False)
-    held = run_course(scene, kind, avoid=True)
+    free = run_course(scene, kind, avoid=False, **COURSES[kind])
+    held = run_course(scene, kind, avoid=True, **COURSES[kind])
     # without the rows the same course collides (the test can fail)
     assert free["min_clearance"] < 0.0
     assert held["min_clearance"] >= 0.005
     assert held["rcm_error_max"] <= 0.5e-3
     assert held["infeasible_cycles"] == 0 and held["projected_cycles"] > 0
-    target = "right.shaft" if kind == "instrument" else "table"
+    target = "table" if kind == "table" else "right.shaft"
     assert held["pair"].startswith("foot.shaft") and held["pair"].endswith(target)
     # the arm yields: the tip is held off, not driven through
     assert held["tip_error_final"] > 0.005

@@ -6,6 +6,9 @@
                 that point (so without avoidance the two shafts cross), in ``ramp_s`` s.
 ``table``       the foot arm's tip target runs along its home shaft direction to ``depth`` m of
                 insertion: its shaft would pass through the patient into the table top.
+``moving``      the foot arm holds its home target while the right arm's tip, placed at ``meet``,
+                moves at ``hand_speed`` m/s straight at the foot arm's home tip and 3 cm beyond
+                (its own RcmIK each cycle): the foot arm must yield to an arm that does not.
 
 Both use an RcmIK without the [rcm] box (only the physical insertion bound), so the targets may
 demand what the box would forbid; with ``avoid`` the foot arm's CollisionLimit is in the IK,
@@ -50,7 +53,8 @@ def _place(scene, world, name, p, steps=3000):
 
 def run_course(scene, kind: str = "instrument", avoid: bool = True, ramp_s: float = 2.0,
                hold_s: float = 1.0, overshoot: float = 0.03, depth: float = 0.30,
-               meet=MEET, config: dict | None = None, clock: bool = False) -> dict:
+               meet=MEET, config: dict | None = None, clock: bool = False,
+               hand_speed: float = 0.02) -> dict:
     """Run one course at 1 kHz; figures in m (see the module docstring). ``clock``: also
     return each step's time (``step_ns``) and whether a pair was inside d_i (``active_mask``)."""
     import time
@@ -69,12 +73,21 @@ def run_course(scene, kind: str = "instrument", avoid: bool = True, ramp_s: floa
         u = np.asarray(meet, float) - tip0
         goal = np.asarray(meet, float) + overshoot * u / np.linalg.norm(u)
         line = lambda a: r_at(ik, tip0 + a * (goal - tip0))   # noqa: E731
+    elif kind == "moving":
+        q_hand = _place(scene, world, "right", meet)
+        hand = scene.arm("right")
+        hik = RcmIK(hand, 1e-3, config=scene.ik)
+        tip0 = ik.target(r0)[1]
+        u = tip0 - np.asarray(meet, float)
+        far = float(np.linalg.norm(u)) + overshoot
+        u /= np.linalg.norm(u)
+        line = lambda a: r0                                   # noqa: E731
     elif kind == "table":
         r1 = r0.copy()
         r1[2] = depth
         line = lambda a: r0 + a * (r1 - r0)                   # noqa: E731
     else:
-        raise ValueError(f"unknown course {kind!r}: use instrument or table")
+        raise ValueError(f"unknown course {kind!r}: use instrument, table or moving")
     lim = CollisionLimit(world, foot.name, 1e-3, config={**(scene.collision or {}), **(config or {})})
     if avoid:
         ik.limit = lim
@@ -85,6 +98,10 @@ def run_course(scene, kind: str = "instrument", avoid: bool = True, ramp_s: floa
     step_ns, mask = [], []
     for k in range(n + 1):
         r = line(min(1.0, k / n_ramp))
+        if kind == "moving":      # the hand arm moves first; the foot arm sees it as it is now
+            p = np.asarray(meet, float) + min(far, hand_speed * k * 1e-3) * u
+            q_hand = hik.step(q_hand, r_at(hik, p)).q
+            world.update("right", q_hand, k * 1e-3)
         a0, t0 = lim.active, time.perf_counter_ns()
         res = ik.step(q, r)
         step_ns.append(time.perf_counter_ns() - t0)
