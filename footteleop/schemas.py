@@ -95,6 +95,15 @@ SCENE = Table({
         "a_max": Vec(4, Num(0.0, 1e5, lo_open=True, unit="per s^2")),
         "j_max": Vec(4, Num(0.0, 1e7, lo_open=True, unit="per s^3")),
     }),
+    # collision avoidance of the foot arm (ik/collision.py); security < influence is checked
+    # by robot/scene.py _section_collision
+    "collision": Table({
+        "enabled": Bool(),
+        "obstacle_velocity": Bool(),
+        "influence_distance": _num(0.0, 1.0, unit=_M),
+        "security_distance": _num(0.0, 1.0, unit=_M),
+        "approach_speed": _num(0.0, 10.0, unit="m/s"),
+    }),
 })
 
 

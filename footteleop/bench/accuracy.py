@@ -127,6 +127,21 @@ def rcm_reachability(quick: bool, figure: bool = True) -> dict:
         except Exception as exc:   # noqa: BLE001 - matplotlib missing: the number stays
             out["figure"] = f"not drawn ({type(exc).__name__})"
     return out
+def _smallest(acc: dict | None, c: dict | None, subject: str) -> dict | None:
+    """Merge one replay's ``min_clearance_mm`` into the cohort's: the smallest of each kind
+    (arm - arm, arm - table/patient, either), with its pair and subject."""
+    if not c or c.get("min") is None:
+        return acc
+    acc = dict(acc or {"min": None})
+    for key, pair in (("min", "pair"), ("arm_arm", "arm_arm_pair"),
+                      ("arm_environment", "arm_environment_pair")):
+        v = c.get(key)
+        if v is not None and (acc.get(key) is None or v < acc[key]):
+            acc[key], acc[pair], acc[key + "_subject"] = v, c.get(pair), subject
+    acc["subject"] = acc.get("min_subject")
+    for k in ("active_cycles", "projected_cycles", "infeasible_cycles"):
+        acc[k] = acc.get(k, 0) + int(c.get(k, 0))
+    return acc
 
 
 def tracking(quick: bool) -> dict:
@@ -142,6 +157,7 @@ def tracking(quick: bool) -> dict:
     drive_n = sat_n = shifts = 0
     mech = {}
     per = {}
+    clear = None        # the smallest min_clearance_mm over the replays (with its subject)
     for f in _cohort(quick):
         rec = read_recording(f)
         pipe = Pipeline.from_recording(rec)          # model fitted on the whole set 1
@@ -184,7 +200,9 @@ def tracking(quick: bool) -> dict:
                             "mapping_shifts": rep["mapping_shifts"],
                             "unreachable_cycles": int(unreach.sum()),
                             "mechanisms": rep["mechanisms"],
-                            "causes_over_1mm": _causes(pipe, res, big)}
+                            "causes_over_1mm": _causes(pipe, res, big),
+                            "min_clearance_mm": rep.get("min_clearance_mm")}
+        clear = _smallest(clear, rep.get("min_clearance_mm"), rec.subject)
     # summarize() takes ns and a scale; pass metres with scale 1e3 -> mm
     to_mm = lambda x: summarize(np.concatenate(x), scale=1e3, unit="mm").as_dict()  # noqa: E731
     cat = np.concatenate
@@ -206,4 +224,5 @@ def tracking(quick: bool) -> dict:
             "rcm_reachable_fraction": box["fraction"],
             "rcm_reachability": {k: box[k] for k in box if k != "misses"} | {
                 "misses": box["misses"][:50]},
+            "min_clearance_mm": clear,
             "replay": f"first {QUICK_REPLAY_S:g} s of subject01" if quick else "whole recordings"}

@@ -47,6 +47,10 @@ def latency_goals(rows: dict) -> list[dict]:
         _goal("added_delay", "added delay <= 25 ms", ad_ours, 25.0, le),
         _goal("added_delay_paper", "added delay <= 0.3x paper's", ad_ours,
               None if ad_paper is None else 0.3 * ad_paper, le),
+        _goal("ik_collision", "IK with collision p50 <= 2x IK p50 (same run)",
+              _get(rows, "ik_collision_us", "median"),
+              None if _get(rows, "ik_plain_us", "median") is None
+              else 2.0 * _get(rows, "ik_plain_us", "median"), le),
         _goal("rest_jitter", "rest jitter <= paper's", rj_ours, rj_paper, le),
         _goal("udp_p99", "UDP p99 <= 1 ms", _get(rows, "hil_udp_us", "p99"), 1000.0, le),
     ]

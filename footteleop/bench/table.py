@@ -91,7 +91,8 @@ def _pair_cells(name: str, row: dict, unit: str) -> list[str]:
 #: The goals judged on each latency row (goals.latency_goals names).
 ROW_GOALS = {"cycle_us": ("cycle_p99", "cycle_p50_floor"), "scene_cycle_us": ("scene_p99",),
              "viewer_scene_cycle_us": ("viewer_misses", "viewer_p999"),
-             "ik_us": ("ik_vs_pink",), "onset_ms": ("onset",),
+             "ik_us": ("ik_vs_pink",), "ik_collision_us": ("ik_collision",),
+             "onset_ms": ("onset",),
              "added_delay_ms": ("added_delay", "added_delay_paper"),
              "rest_jitter": ("rest_jitter",), "hil_udp_us": ("udp_p99",)}
 
@@ -174,6 +175,11 @@ def accuracy_lines(result: dict) -> list[str]:
     else:
         out += ["  " + x for x in grid(["quantity", "median", "p99", "max", "n"],
                                        [row_cells(k, t[k])[:5] for k in ("rcm_error_mm", "tip_error_mm")])]
+        c = t.get("min_clearance_mm")
+        if c:
+            out.append(f"  min clearance: {fmt(c.get('min'), 1)} mm ({c.get('pair')}, {c.get('subject')}); "
+                       f"arm - arm {fmt(c.get('arm_arm'), 1)} mm, arm - table/patient "
+                       f"{fmt(c.get('arm_environment'), 1)} mm (hand arms at home)")
         out.append(f"  joint-limit violations: {t['joint_limit_violations']} of {fmt(t['cycles'])} cycles "
                    f"(velocity-limit: {t['velocity_limit_violations']}); {t['subjects']} subject(s), "
                    f"{t['replay']}; paper: no robot, no figure")
@@ -238,6 +244,10 @@ LATENCY_MD = [  # (row, label, goal names)
     ("viewer_scene_cycle_us", "three arms, 1 kHz paced, viewer process on", ("viewer_misses", "viewer_p999")),
     ("ik_us", "our RCM IK step", ("ik_vs_pink",)),
     ("peer_pink_us", "Pink + daqp, same targets and limits", ()),
+    ("ik_collision_us", "IK step with collision avoidance (beside `ik_plain_us`, same run)", ("ik_collision",)),
+    ("ik_plain_us", "... the plain IK step, interleaved with it", ()),
+    ("collision_distance_us", "... the collision distances alone", ()),
+    ("ik_collision_active_us", "... with a pair inside 20 mm (collision course, QP active)", ()),
     ("hil_udp_us", "emulator send -> joint command, loopback UDP at 1 kHz", ("udp_p99",)),
 ]
 
@@ -338,6 +348,12 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
                        f"| {t['mapping_shifts']} | |")
             if "rcm_reachable_fraction" in t:
                 out.append(f"| [rcm] box reachable (sampled) | {100 * t['rcm_reachable_fraction']:.2f} % | | |")
+        c = t.get("min_clearance_mm")
+        if c:      # footteleop.ik.collision; the hand arms stand at home in these replays
+            out.append(f"| min clearance arm - arm, hand arms at home (smallest; pair) | "
+                       f"{_mm(c.get('arm_arm'))} | | {c.get('arm_arm_pair')} |")
+            out.append(f"| min clearance arm - table / patient (smallest; pair) | "
+                       f"{_mm(c.get('arm_environment'))} | | {c.get('arm_environment_pair')} |")
     gs = lat["goals"]
     met = [g for g in gs if g["met"]]
     missed = [g for g in gs if g["met"] is False]

@@ -215,6 +215,8 @@ class ThirdHand:
         foot = stats[self.foot.name]
         hands = [(h, stats[h.name], np.zeros(4)) for h in self.hand_arms]
         cycle = np.zeros(n_cyc)
+        # the foot arm's IK keeps clear of the hand arms where they are now (footteleop.ik.collision)
+        world = pipe.collision.world if pipe.collision is not None else None
         period = 1.0 / publish_hz
         wall_dt = dt / speed if speed > 0 else dt
         trace = CycleTrace(wall_dt, ["foot"] + [h.name for h in self.hand_arms] + ["viewer"],
@@ -252,7 +254,11 @@ class ThirdHand:
                     a = perf()
                     q = h.step(poses.get(h.name, zero))
                     st.record(k, h.rcm_error, h.tip_error, q, perf() - a)
+                    if world is not None:
+                        world.update(h.name, q, t)
                     trace.mark(j + 1, ns())
+                if world is not None:
+                    pipe.clearance.observe()      # hand - hand, hand - table / patient
                 if publish is not None:
                     now = perf()
                     if now - last_pub >= period:
@@ -329,6 +335,8 @@ class ThirdHand:
                 "command_tracking_error_mm", "command_tracking_error_smoothed_mm",
                 "roll_error_deg", "saturated_fraction") if k in per_arm[self.foot.name]},
             "mapping_shifts": pr["mapping_shifts"], "mechanisms": pr["mechanisms"],
+            # smallest distance between two arms / an arm and the table or patient, over the run
+            "min_clearance_mm": pipe.clearance_report(),
             "cycle_us": timing(cycle),
             "wall_s": float(wall),
             "max_lag_ms": float(lag_max * 1e3) if self.opts.speed > 0 else None,

@@ -478,6 +478,7 @@ class LiveLoop:
             "pipeline": pr,
             "deadlines": self.trace.report(),
             "realtime": self.realtime_granted,
+            "min_clearance_mm": pr.get("min_clearance_mm"),   # also top level (issue 11)
             "viewer": (self._viewer_status() if self.viewer is not None or self.viewer_notices
                        else None),
         }
