@@ -10,6 +10,8 @@ from .errors import ConfigError, RecordingError
 PACKAGE_DIR = Path(__file__).resolve().parent
 #: The shipped synthetic cohort, subject01.csv ... subject10.csv (see docs/subjects.md).
 SUBJECTS_DIR = PACKAGE_DIR / "data" / "subjects"
+#: The shipped synthetic cohort v2 (leg and foot model on a unit within tolerance, docs/subjects.md).
+SUBJECTS_V2_DIR = PACKAGE_DIR / "data" / "subjects_v2"
 
 
 def robots_dir() -> Path:

@@ -1,9 +1,11 @@
 """``footteleop bench accuracy``: direction identification, RCM / tip tracking, joint limits.
 
 - Direction identification accuracy (paper section VI: correct samples / samples with any
-  non-zero DOF) per mapping method per data set (set1 = first single block, the calibration;
-  set2 = second single block; set3 = diagonals), mean +- sd over the cohort, computed as
-  ``footteleop reproduce`` does (footteleop.mapping.evaluation), beside the paper's figures.
+  non-zero DOF) per mapping method per data set (set1 = first single block, the calibration,
+  i.e. training accuracy, with set1_loto leave-one-trial-out beside it; set2 = second single
+  block; set3 = diagonals not calibrated on), mean +- sd over the cohort, computed as
+  ``footteleop reproduce`` does (footteleop.mapping.cohort), beside the paper's figures: under
+  the calibration scales first (what a live system has), the paper's per-block min-max second.
 - RCM error (trocar to shaft line, m) and tip tracking error (tool tip to this cycle's smoothed
   target, m, as RcmIK reports them) over every subject's whole replay through the live Pipeline
   at 1 kHz (``Pipeline.from_recording(rec).run(rec)``, default mapping fitted on set 1).
@@ -38,16 +40,23 @@ def paper_accuracy() -> dict:
 
 
 def direction_accuracy(quick: bool) -> dict:
-    """Per method, per data set: mean and sd (ddof 1) over subjects, percent, and per subject."""
+    """Per method, per data set: mean and sd (ddof 1) over subjects, percent, and per subject;
+    "methods" under the calibration scales (live), "methods_block" under the paper's per-block
+    min-max. set1 is training accuracy, set1_loto leave-one-trial-out (not in ``quick``)."""
     from footteleop.mapping.cohort import cohort_accuracy
 
-    res = cohort_accuracy(_cohort(quick))
-    methods = {m: {s: {"mean": 100.0 * r["mean"], "sd": 100.0 * r["sd"],
-                       "n_subjects": len(r["per_subject"]),
-                       "per_subject": {k: 100.0 * v for k, v in r["per_subject"].items()}}
-                   for s, r in sets.items()} for m, sets in res["methods"].items()}
-    return {"methods": methods, "default": res["default"], "unit": "%",
-            "synthetic": res["synthetic"], "fit_on": "set1 (single1 block)"}
+    res = cohort_accuracy(_cohort(quick), normalise="calibration", loto=not quick)
+
+    def pct(methods):
+        return {m: {s: {"mean": 100.0 * r["mean"], "sd": 100.0 * r["sd"],
+                        "n_subjects": len(r["per_subject"]),
+                        "per_subject": {k: 100.0 * v for k, v in r["per_subject"].items()}}
+                    for s, r in sets.items()} for m, sets in methods.items()}
+
+    return {"methods": pct(res["by_normalisation"]["calibration"]), "normalise": "calibration",
+            "methods_block": pct(res["by_normalisation"]["block"]), "protocols": res["protocols"],
+            "default": res["default"], "unit": "%", "synthetic": res["synthetic"],
+            "fit_on": "calibration data of each method's protocol (v1: set 1; v2: set 1 + 4 diagonals)"}
 
 
 def tracking(quick: bool) -> dict:

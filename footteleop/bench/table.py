@@ -121,12 +121,16 @@ def accuracy_lines(result: dict) -> list[str]:
         out.append("  paper: " + "; ".join(f"{m} " + ", ".join(f"set {s} {_pm(v)}" for s, v in sets.items())
                                           for m, sets in paper.items()))
     else:
-        body = []
-        for method, sets in d["methods"].items():
-            for s, v in sets.items():
-                body.append([method, s, f"{v['mean']:.1f} +- {v['sd']:.1f}", _pm(paper.get(method, {}).get(s)),
-                             fmt(v.get("n_subjects"))])
-        out += ["  " + x for x in grid(["method", "data set", "ours", "paper", "subjects"], body)]
+        for key, title in (("methods", "calibration scales (live)"),
+                           ("methods_block", "per-block min-max (the paper's wording)")):
+            if key not in d:
+                continue
+            body = []
+            for method, sets in d[key].items():
+                for s, v in sets.items():
+                    body.append([method, s, f"{v['mean']:.1f} +- {v['sd']:.1f}", _pm(paper.get(method, {}).get(s)),
+                                 fmt(v.get("n_subjects"))])
+            out += [f"  {title}:"] + ["  " + x for x in grid(["method", "data set", "ours", "paper", "subjects"], body)]
     out += ["", "tracking over the replays (live pipeline):"]
     t = result["tracking"]
     if "na" in t or "error" in t:

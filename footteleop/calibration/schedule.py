@@ -1,4 +1,6 @@
-"""The calibration session's cue plan: the paper's single-direction block (section V-A).
+"""The calibration session's cue plan: the paper's single-direction block (section V-A) and,
+under protocol v2 (docs/mapping.md), three trials of four diagonals after it (RF, LB, LTU, FTD:
+``footteleop.mapping.protocol.V2_DIAGONALS``), labelled block ``diagonal``.
 
 Order and trial count come from :mod:`footteleop.subjects.protocol` (``block_movements``: F, B,
 L, R, TU, TD, LT, RT, three trials each); nominal phase durations (initial rest, outward, 1 s
@@ -19,6 +21,8 @@ from ..subjects.protocol import Movement, block_movements
 DIRECTION_NAMES = {
     "F": "FORWARD", "B": "BACKWARD", "L": "LEFT", "R": "RIGHT", "TU": "TOE UP",
     "TD": "TOE DOWN", "LT": "LEFT TORSION (counter-clockwise)", "RT": "RIGHT TORSION (clockwise)",
+    "RF": "RIGHT + FORWARD", "LB": "LEFT + BACKWARD", "LTU": "LEFT + TOE UP",
+    "FTD": "FORWARD + TOE DOWN",
 }
 
 
@@ -38,14 +42,20 @@ class Timing:
         return cls(p.initial_rest, p.t_out, p.hold, p.t_back, p.rest)
 
 
-def cue_plan(block: str = "single1", timing: Timing | None = None) -> list[Movement]:
-    """The block's movements in protocol order with nominal start times (s from block start)."""
+def cue_plan(block: str = "single1", timing: Timing | None = None,
+             protocol: str = "v1") -> list[Movement]:
+    """The session's movements in order with nominal start times (s from session start):
+    ``block``'s movements, then (protocol v2) the four calibration diagonals x 3 trials."""
+    from ..mapping.protocol import diagonal_codes
+
     tm = timing or Timing.protocol()
     t = tm.initial_rest
     plan = []
-    for code, trial in block_movements(block):
+    moves = [(block, c, j) for c, j in block_movements(block)]
+    moves += [("diagonal", c, j) for c in diagonal_codes(protocol) for j in (1, 2, 3)]
+    for blk, code, trial in moves:
         intent(code)        # validates the code
-        mv = Movement(block, code, trial, t, tm.t_out, tm.hold, tm.t_back)
+        mv = Movement(blk, code, trial, t, tm.t_out, tm.hold, tm.t_back)
         plan.append(mv)
         t = mv.end + tm.rest
     return plan

@@ -100,7 +100,8 @@ class CalibrationSession:
     """
 
     def __init__(self, fs: float, block: str = "single1", timing: Timing | None = None,
-                 detector: DetectorConfig | None = None, meta: dict | None = None):
+                 detector: DetectorConfig | None = None, meta: dict | None = None,
+                 protocol: str = "v1"):
         from ..signal import Tare
 
         if not fs > 0:
@@ -108,7 +109,8 @@ class CalibrationSession:
         self.fs = float(fs)
         self.block = block
         self.timing = timing or Timing.protocol()
-        self.plan = cue_plan(block, self.timing)
+        self.protocol = protocol
+        self.plan = cue_plan(block, self.timing, protocol)
         self.tare = Tare.for_rate(self.fs, 0.5)
         self.detector = MovementDetector(self.fs, detector)
         self.meta = dict(meta or {})
@@ -121,6 +123,7 @@ class CalibrationSession:
         self._f: list[np.ndarray] = []
         self._lab: list[str] = []
         self._tr: list[int] = []
+        self._blk: list[str] = []
         self.movements: list[tuple[str, int, float, float]] = []   # code, trial, onset, end
 
     @property
@@ -129,7 +132,7 @@ class CalibrationSession:
 
     def step(self, t: float, forces) -> tuple[str, int, Cue]:
         forces = np.asarray(forces, float)
-        label, trial = HOME, 0
+        label, trial, blk = HOME, 0, None
         if self.f0 is None:
             self.tare.step(forces)
             if self.tare.ready:
@@ -141,7 +144,7 @@ class CalibrationSession:
             if ev == "onset" and self._t_rest is not None and t - self._t_rest < self.timing.rest:
                 self.early += 1
             if self.detector.moving or ev in ("end", "bump"):
-                label, trial = mv.code, mv.trial
+                label, trial, blk = mv.code, mv.trial, mv.block
             if ev == "end":
                 self.movements.append((mv.code, mv.trial, self.detector.onset_t, t))
                 self.k += 1
@@ -153,6 +156,9 @@ class CalibrationSession:
         self._f.append(forces.copy())
         self._lab.append(label)
         self._tr.append(trial)
+        # a movement's samples carry its block; a rest, the block of the movement it precedes
+        # (so that every block starts with its own rest: its tare in the fit)
+        self._blk.append(blk if blk is not None else self.plan[min(self.k, len(self.plan) - 1)].block)
         return label, trial, self.cue(t)
 
     def cue(self, t: float) -> Cue:
@@ -180,7 +186,7 @@ class CalibrationSession:
         n = len(self._t)
         meta = {"sample_rate_hz": f"{self.fs:g}", **self.meta}
         return Recording(np.array(self._t), np.array(self._f).reshape(n, 8),
-                         np.full(n, self.block, dtype=object), np.array(self._tr, int),
+                         np.array(self._blk, dtype=object), np.array(self._tr, int),
                          np.array(self._lab, dtype=object), meta)
 
 
@@ -198,13 +204,15 @@ def decimate(rec: Recording, fs_out: float = 50.0) -> Recording:
     return Recording(rec.t[:m:k], F, rec.block[mid], rec.trial[mid], rec.target[mid], meta)
 
 
-def fit_session(rec: Recording, mapping: str | None = None, device=None, fs_fit: float = 50.0):
+def fit_session(rec: Recording, mapping: str | None = None, device=None, fs_fit: float = 50.0,
+                protocol: str | None = None):
     """The subject model (default mapping) fitted on a session recording, decimated to
-    ``fs_fit`` Hz (the paper's rate) for the fit."""
+    ``fs_fit`` Hz (the paper's rate) for the fit; ``protocol``: the mapping's own by default
+    (a v2 mapping on a v1 session has no diagonals and says protocol v1)."""
     from ..mapping import DEFAULT_MAPPING, fit_mapping
 
     codes = set(rec.target) - {HOME}
     if len(codes) < 8:
         raise CalibrationError(f"calibration: only {len(codes)} of 8 directions recorded; "
                                "repeat the session")
-    return fit_mapping(mapping or DEFAULT_MAPPING, decimate(rec, fs_fit), device)
+    return fit_mapping(mapping or DEFAULT_MAPPING, decimate(rec, fs_fit), device, protocol)

@@ -14,7 +14,8 @@ import sys
 
 from ..errors import InputError
 
-HELP = "guided calibration session (F, B, L, R, TU, TD, LT, RT x 3), recorded, subject model fitted and saved"
+HELP = ("guided calibration session (F, B, L, R, TU, TD, LT, RT x 3; --protocol v2 adds 4 diagonals x 3), "
+        "recorded, subject model fitted and saved")
 
 
 def configure(p) -> None:
@@ -26,6 +27,9 @@ def configure(p) -> None:
                    help="also write the labelled session (CSV v1), flushed every sample")
     p.add_argument("--mapping", default=None, metavar="NAME",
                    help="mapping method to fit (default: ours)")
+    p.add_argument("--protocol", choices=("v1", "v2"), default="v1",
+                   help="v1: the paper's 8 directions x 3 (default); v2: then 4 diagonals x 3 "
+                        "(RF, LB, LTU, FTD), which our default mapping uses for combined motions")
     p.add_argument("--input-rate", type=float, default=None, metavar="HZ",
                    help="device sample rate (default: measured from the device clock)")
     p.add_argument("--timeout", type=float, default=None, metavar="S",
@@ -44,7 +48,11 @@ def run(args) -> int:
     if args.timeout is not None and not args.timeout > 0:
         raise InputError(f"--timeout must be > 0 s, got {args.timeout}")
     synthetic = args.input.startswith("sim:")
-    meta = {"subject": args.subject, "source": args.input, "session": "calibration (single1)"}
+    from ..mapping.protocol import V2_DIAGONALS
+
+    what = "single1" if args.protocol == "v1" else "single1 + diagonals " + " ".join(V2_DIAGONALS)
+    meta = {"subject": args.subject, "source": args.input, "session": f"calibration ({what})",
+            "protocol": args.protocol}
     if synthetic:
         meta["synthetic"] = "true"
     src = open_input(args.input)
@@ -58,19 +66,20 @@ def run(args) -> int:
         recorders.append(LiveRecorder(args.record, {**meta, "sample_rate_hz": f"{fs:g}"}))
         return recorders[-1]
 
-    print(f"calibrate: subject {args.subject} on {args.input}: 8 directions x 3 trials; "
+    n = "8 directions x 3 trials" + ("" if args.protocol == "v1" else " + 4 diagonals x 3")
+    print(f"calibrate: subject {args.subject} on {args.input}: {n} (protocol {args.protocol}); "
           "follow the cues (rest at home first)", file=sys.stderr, flush=True)
     try:
         with src:
             session = run_session(src, fs=args.input_rate, open_recorder=opener,
                                   display=ProgressDisplay(), stall_s=args.stall,
-                                  max_s=args.timeout, meta=meta)
+                                  max_s=args.timeout, meta=meta, protocol=args.protocol)
     finally:
         for r in recorders:
             r.close()
     rec = session.recording()
     device = FootInterface.default()
-    model = fit_session(rec, args.mapping, device)
+    model = fit_session(rec, args.mapping, device, protocol=args.protocol)
     model.info.update({"subject": args.subject, "source": args.input,
                        "calibration_samples": len(rec), "sample_rate_hz": session.fs,
                        "movements": len(session.movements), "bumps": session.bumps,

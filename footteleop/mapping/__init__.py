@@ -1,8 +1,9 @@
 """Subject models: eight load-cell forces -> four normalised DOFs D = (x, y, phi, theta).
 
 ``kinematic`` (forward kinematics, the paper's baseline), ``ica`` (the paper's FastICA mapping,
-section VI) and ``ridge`` (ours, the default: a supervised linear decoder chosen by
-cross-validation on the calibration block). One interface (``Mapping``): ``fit``, ``transform``,
+section VI) and ``ridge`` (a supervised linear decoder chosen by
+cross-validation on the calibration block) and ``kernel`` (ours, the default: kernel ridge with
+random Fourier features, calibration protocol v2). One interface (``Mapping``): ``fit``, ``transform``,
 ``step``, ``zero_band``, ``save``/``load_model`` (JSON). See docs/mapping.md.
 """
 
@@ -15,6 +16,7 @@ from pathlib import Path
 from ..errors import ModelError
 from .base import Mapping, default_zero_band
 from .ica import ICAMapping
+from .kernel import KernelMapping
 from .kinematic import KinematicMapping
 from .ridge import RidgeMapping
 
@@ -22,9 +24,10 @@ MAPPINGS: dict[str, type[Mapping]] = {
     "kinematic": KinematicMapping,
     "ica": ICAMapping,
     "ridge": RidgeMapping,
+    "kernel": KernelMapping,
 }
 #: our mapping, the default everywhere (reports name it)
-DEFAULT_MAPPING = "ridge"
+DEFAULT_MAPPING = "kernel"
 #: other names accepted by fit_mapping / --method
 ALIASES = {"ours": DEFAULT_MAPPING, "default": DEFAULT_MAPPING}
 
@@ -37,9 +40,10 @@ def resolve_name(name: str) -> str:
     return name
 
 
-def fit_mapping(name: str, calibration, device=None) -> Mapping:
-    """A fitted mapping of method ``name`` on the calibration recording (its single1 block)."""
-    return MAPPINGS[resolve_name(name)]().fit(calibration, device)
+def fit_mapping(name: str, calibration, device=None, protocol: str | None = None) -> Mapping:
+    """A fitted mapping of method ``name`` on the calibration part of a recording (protocol v1:
+    its single1 block; v2: plus four diagonals, mapping/protocol.py; default: the method's)."""
+    return MAPPINGS[resolve_name(name)]().fit(calibration, device, protocol)
 
 
 def load_model(path: str | os.PathLike) -> Mapping:
@@ -63,4 +67,4 @@ def load_model(path: str | os.PathLike) -> Mapping:
 
 
 __all__ = ["Mapping", "MAPPINGS", "DEFAULT_MAPPING", "ALIASES", "fit_mapping", "load_model",
-           "resolve_name", "default_zero_band", "KinematicMapping", "ICAMapping", "RidgeMapping"]
+           "resolve_name", "default_zero_band", "KinematicMapping", "ICAMapping", "RidgeMapping", "KernelMapping"]

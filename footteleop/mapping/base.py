@@ -74,6 +74,8 @@ class Mapping:
 
     name = "base"
     seed: int | None = None
+    #: the calibration protocol this method is fitted with unless told (mapping/protocol.py)
+    protocol = "v1"
 
     def __init__(self):
         self.home: np.ndarray | None = None
@@ -85,11 +87,19 @@ class Mapping:
         self.fitted = False
 
     # -- fitting -------------------------------------------------------------------------------
-    def fit(self, calibration: Recording, device=None) -> "Mapping":
-        """Fit on a calibration recording (its single1 block if labelled with blocks)."""
-        cal = calibration
-        if "single1" in set(cal.block):
-            cal = cal.select(block="single1")
+    def fit(self, calibration: Recording, device=None, protocol: str | None = None) -> "Mapping":
+        """Fit on the calibration part of a recording (``protocol.calibration_data``: v1 = its
+        single1 block; v2 = single1 plus four diagonals' trials; default: the method's own).
+
+        Every block of the calibration keeps its own moving average and home (the tare of that
+        block's initial rest), so ``_fit_raw`` gets ``home`` as (8,) for one block or as one row
+        per sample (n, 8) for several; the model's ``home`` is single1's."""
+        from .protocol import block_runs, calibration_data, check_protocol, diagonal_codes
+
+        self.protocol = check_protocol(protocol or self.protocol)
+        cal = calibration_data(calibration, self.protocol)
+        if self.protocol == "v2" and not np.isin(cal.target, diagonal_codes("v2")).any():
+            self.protocol = "v1"    # no diagonal trials recorded: say what the fit really used
         if not cal.labelled:
             raise ModelError(f"{cal.name}: calibration needs labelled samples (target column)")
         if device is None:
@@ -98,10 +108,16 @@ class Mapping:
             device = FootInterface.default()
         from ..signal import MovingAverage
 
-        forces = MovingAverage(9).batch(cal.forces)  # the paper's smoothing (section V-B)
-        self.home = block_home(forces, cal.sample_rate_hz)
-        self._fit_raw(cal, device, forces, self.home)
-        self.hi, self.lo = piecewise_scale(self._raw(forces, self.home))
+        forces = np.empty_like(cal.forces)
+        H = np.empty_like(cal.forces)
+        runs = block_runs(cal.block)
+        for run in runs:
+            forces[run] = MovingAverage(9).batch(cal.forces[run])  # the paper's smoothing (V-B)
+            H[run] = block_home(forces[run], cal.sample_rate_hz)
+        self.home = H[0].copy()
+        home = self.home if len(runs) == 1 else H
+        self._fit_raw(cal, device, forces, home)
+        self.hi, self.lo = piecewise_scale(self._raw(forces, home))
         self.fitted = True
         return self
 
@@ -167,7 +183,7 @@ class Mapping:
         self._check()
         return {
             "format": FORMAT, "format_version": FORMAT_VERSION, "method": self.name,
-            "home": self.home.tolist(), "scale_hi": self.hi.tolist(), "scale_lo": self.lo.tolist(),
+            "protocol": self.protocol, "home": self.home.tolist(), "scale_hi": self.hi.tolist(), "scale_lo": self.lo.tolist(),
             "zero_band": self.zero_band.tolist(), "seed": self.seed, "warnings": self.warnings,
             "info": self.info, "libraries": library_versions(), "params": self._params(),
         }
@@ -181,6 +197,7 @@ class Mapping:
             m.lo = _vec(d["scale_lo"], 4, "scale_lo")
             m.zero_band = np.asarray(d["zero_band"], float).reshape(4, 2)
             m.seed = d.get("seed")
+            m.protocol = str(d.get("protocol", "v1"))
             m.warnings = list(d.get("warnings", []))
             m.info = dict(d.get("info", {}))
             m._load_params(d["params"])

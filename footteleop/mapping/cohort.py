@@ -28,22 +28,31 @@ def cohort_files(folder: Path) -> list[Path]:
     return files
 
 
+KEYS = ("set1", "set1_loto", "set2", "set3", "set3_heldout")
+
+
 def cohort_accuracy(files, device=None, progress: Callable[[int, int, str], None] | None = None,
-                    details: bool = False) -> dict:
-    """{"methods": {m: {set: {"mean", "sd", "per_subject"}}}, "synthetic", "n_subjects",
-    "default", "ica_convergence_warnings"}; with ``details`` also per-code accuracies
-    ("by_code"), foot-path errors ("path_error_m") and, for figures, the blocks and the kinematic
-    and ICA models per subject ("keep")."""
+                    details: bool = False, normalise: str = "calibration", loto: bool = True,
+                    methods=None) -> dict:
+    """{"methods": {m: {key: {"mean", "sd", "per_subject"}}}, "normalise", "by_normalisation":
+    {"calibration"|"block": methods-like}, "synthetic", "n_subjects", "default",
+    "ica_convergence_warnings", "protocols": {m: "v1"|"v2"}}; keys as in
+    ``evaluation.subject_accuracy`` (set1 is training accuracy; set1_loto beside it). With
+    ``details`` also per-code accuracies ("by_code", under ``normalise``), foot-path errors
+    ("path_error_m") and, for figures, the blocks and the kinematic and ICA models ("keep")."""
     from ..device import FootInterface
     from ..recording import read_recording
-    from . import DEFAULT_MAPPING, MAPPINGS, fit_mapping
-    from .evaluation import evaluate_models, path_errors_by_code, split_blocks
+    from . import DEFAULT_MAPPING, MAPPINGS
+    from .evaluation import (NORMALISATIONS, evaluate_models, path_errors_by_code,
+                             split_blocks, subject_accuracy)
 
     device = FootInterface.default() if device is None else device
-    per = {m: {s: {} for s in SETS} for m in MAPPINGS}
-    by_code: dict = {m: {} for m in MAPPINGS}
+    names = list(methods or MAPPINGS)
+    per = {n: {m: {s: {} for s in KEYS} for m in names} for n in NORMALISATIONS}
+    by_code: dict = {m: {} for m in names}
     pe: dict = {}
     keep: dict = {}
+    protocols: dict = {}
     warns = 0
     synthetic = True
     for i, f in enumerate(files):
@@ -51,31 +60,38 @@ def cohort_accuracy(files, device=None, progress: Callable[[int, int, str], None
             progress(i, len(files), Path(f).stem)
         rec = read_recording(f)
         synthetic &= bool(rec.synthetic)
-        blocks = split_blocks(rec, device)
-        models = {m: fit_mapping(m, rec, device) for m in MAPPINGS}
-        res = evaluate_models(models, blocks)
+        res, models = subject_accuracy(rec, names, device, loto=loto)
         warns += len(models["ica"].warnings) if "ica" in models else 0
-        for m in MAPPINGS:
-            for s in SETS:
-                per[m][s][rec.subject] = res[m].get(s, float("nan"))
+        protocols = {m: models[m].protocol for m in names}
+        for n in NORMALISATIONS:
+            for m in names:
+                for s in KEYS:
+                    if s in res[n][m]:
+                        per[n][m][s][rec.subject] = res[n][m][s]
         if details:
-            codes = evaluate_models(models, blocks, by_code=True)
-            for m in MAPPINGS:
+            blocks = split_blocks(rec, device)
+            codes = evaluate_models(models, blocks, normalise, by_code=True)
+            for m in names:
                 by_code[m][rec.subject] = codes[m]
             pe[rec.subject] = path_errors_by_code(blocks)
-            keep[rec.subject] = (blocks, {m: models[m] for m in ("kinematic", "ica")})
+            keep[rec.subject] = (blocks, {m: models[m] for m in ("kinematic", "ica") if m in models})
     if progress:
         progress(len(files), len(files), "done")
-    methods = {}
-    for m in MAPPINGS:
-        methods[m] = {}
-        for s in SETS:
-            a = np.array(list(per[m][s].values()), float)
-            methods[m][s] = {"mean": float(np.nanmean(a)),
-                             "sd": float(np.nanstd(a, ddof=1)) if a.size > 1 else float("nan"),
-                             "per_subject": per[m][s]}
+    by_norm = {}
+    for n in NORMALISATIONS:
+        by_norm[n] = {}
+        for m in names:
+            by_norm[n][m] = {}
+            for s in KEYS:
+                if not per[n][m][s]:
+                    continue
+                a = np.array(list(per[n][m][s].values()), float)
+                by_norm[n][m][s] = {"mean": float(np.nanmean(a)),
+                                    "sd": float(np.nanstd(a, ddof=1)) if a.size > 1 else float("nan"),
+                                    "per_subject": per[n][m][s]}
     out = {"default": DEFAULT_MAPPING, "synthetic": synthetic, "n_subjects": len(files),
-           "methods": methods, "ica_convergence_warnings": warns}
+           "normalise": normalise, "methods": by_norm[normalise], "by_normalisation": by_norm,
+           "protocols": protocols, "ica_convergence_warnings": warns}
     if details:
         out.update(by_code=by_code, path_error_m=pe, keep=keep)
     return out

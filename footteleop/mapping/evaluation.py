@@ -21,7 +21,7 @@ import numpy as np
 from ..directions import BLOCKS, HOME
 from ..metrics import direction_accuracy, direction_accuracy_by_code, foot_path_error, foot_point
 from ..signal import MovingAverage, static_mask
-from .kinematic import pose_from_forces
+from .kinematic import pose_from_forces, pose_minus_home
 from .base import apply_scale, block_home, piecewise_scale
 
 SETS = {"single1": "set1", "single2": "set2", "diagonal": "set3"}
@@ -29,8 +29,7 @@ SETS = {"single1": "set1", "single2": "set2", "diagonal": "set3"}
 
 def moving_mask(F: np.ndarray, home: np.ndarray, device, fs: float) -> np.ndarray:
     """True for non-static samples: speed of P (kinematic pose) >= 0.005 m/s (section V-B)."""
-    pose = pose_from_forces(device, F) - pose_from_forces(device, home)[0]
-    return ~static_mask(foot_point(pose), fs)
+    return ~static_mask(foot_point(pose_minus_home(device, F, home)), fs)
 
 
 class Block:
@@ -106,3 +105,79 @@ def loto_score(cal, moving: np.ndarray, band: np.ndarray, fit, raw) -> float:
         keep = moving[test]
         scores.append(direction_accuracy(D[keep], cal.target[test][keep], band=band))
     return float(np.nanmean(scores)) if scores else float("nan")
+
+
+NORMALISATIONS = ("calibration", "block")
+
+
+def heldout(blk: Block, codes) -> Block:
+    """A view of a (diagonal) block scored on ``codes`` only (protocol v2's held-out diagonals)."""
+    import copy
+
+    out = copy.copy(blk)
+    out.keep = blk.keep & np.isin(blk.target, codes)
+    return out
+
+
+def loto_accuracy(name: str, rec, device, protocol: str | None = None, blk: Block | None = None,
+                  normalisations=NORMALISATIONS) -> dict:
+    """Leave-one-trial-out accuracy on set 1: for k = 1..3, the method fitted (all of its own
+    cross-validation included) on the calibration data without trial k, scored on single1's
+    trial k; pooled over the three folds' samples. {normalise: accuracy}: "calibration" uses
+    the fold model's scales, "block" the min-max of the held-out trial's outputs."""
+    from . import MAPPINGS
+    from ..metrics import direction_flags
+    from .protocol import calibration_data
+
+    cls = MAPPINGS[name]
+    cal = calibration_data(rec, protocol or cls.protocol)
+    blk = blk if blk is not None else Block(rec.select(block="single1"), device)
+    hits = {n: [0, 0] for n in normalisations}
+    for k in (1, 2, 3):
+        test = blk.trial == k
+        if not test.any():
+            continue
+        model = cls().fit(cal.subset(cal.trial != k), device, protocol)
+        r = model.raw(blk.F, blk.home)[test]
+        for n in normalisations:
+            D = apply_scale(r, *(piecewise_scale(r) if n == "block" else (model.hi, model.lo)))
+            keep = blk.keep[test]
+            c, mv, _ = direction_flags(D[keep], blk.target[test][keep], band=model.zero_band)
+            hits[n][0] += int(c.sum())
+            hits[n][1] += int(mv.sum())
+    return {n: (h[0] / h[1] if h[1] else float("nan")) for n, h in hits.items()}
+
+
+def subject_accuracy(rec, methods, device, loto: bool = True, normalisations=NORMALISATIONS,
+                     protocol: str | None = None) -> tuple[dict, dict]:
+    """Every method fitted on the subject's calibration data (its own protocol unless
+    ``protocol``), scored on sets 1-3 ({normalise: {method: {key: accuracy}}}, models).
+
+    Keys: set1 (TRAINING data: accuracy on the calibration block itself), set1_loto
+    (leave-one-trial-out on set 1, if ``loto``), set2, set3 (the diagonals the method was not
+    calibrated on: all 12 under protocol v1, the 8 held-out ones under v2), set3_heldout (the 8
+    held-out diagonals of protocol v2, for every method: the same samples for all)."""
+    from . import fit_mapping
+    from .protocol import HELD_OUT_DIAGONALS, diagonal_codes
+
+    blocks = split_blocks(rec, device)
+    models = {m: fit_mapping(m, rec, device, protocol) for m in methods}
+    out = {n: {} for n in normalisations}
+    for m, model in models.items():
+        cal_diag = diagonal_codes(model.protocol)
+        for n in normalisations:
+            res = {}
+            for b, blk in blocks.items():
+                s = SETS[b]
+                if b == "diagonal":
+                    test = [c for c in set(blk.target[blk.keep].tolist()) if c not in cal_diag]
+                    res["set3"] = block_accuracy(model, heldout(blk, test), n)
+                    res["set3_heldout"] = block_accuracy(model, heldout(blk, HELD_OUT_DIAGONALS), n)
+                else:
+                    res[s] = block_accuracy(model, blk, n)
+            out[n][m] = res
+        if loto and "single1" in blocks:
+            la = loto_accuracy(m, rec, device, protocol, blocks["single1"], normalisations)
+            for n in normalisations:
+                out[n][m]["set1_loto"] = la[n]
+    return out, models

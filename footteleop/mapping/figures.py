@@ -23,7 +23,8 @@ def _plt():
     return plt
 
 
-def write_figures(out: Path, doc: dict, by_code: dict, pe: dict, keep: dict) -> list[Path]:
+def write_figures(out: Path, doc: dict, by_code: dict, pe: dict, keep: dict,
+                  normalise: str = "block") -> list[Path]:
     plt = _plt()
     out.mkdir(parents=True, exist_ok=True)
     tag = " (synthetic subjects)" if doc.get("synthetic") else ""
@@ -43,7 +44,7 @@ def write_figures(out: Path, doc: dict, by_code: dict, pe: dict, keep: dict) -> 
             ax.set_yticks(range(len(subjects)), [x[-2:] for x in subjects], fontsize=7)
             ax.set_title(f"{m}, {s}: {100 * doc['methods'][m][s]['mean']:.0f} %", fontsize=9)
         fig.colorbar(im, ax=axes[i].tolist(), label="accuracy %")
-    fig.suptitle("Direction identification accuracy per subject and direction" + tag)
+    fig.suptitle(f"Direction identification accuracy per subject and direction ({normalise} scales)" + tag)
     paths.append(_save(fig, out / "accuracy_by_subject_direction.png", plt))
     # 2. foot-path error per direction
     fig, axes = plt.subplots(1, 3, figsize=(15, 3.5))
@@ -64,7 +65,7 @@ def write_figures(out: Path, doc: dict, by_code: dict, pe: dict, keep: dict) -> 
             blocks, models = keep[subj]
             blk = blocks["single1"]
             for m, col in (("kinematic", "tab:red"), ("ica", "k")):
-                D = _norm(models[m], blk)
+                D = _norm(models[m], blk, normalise)
                 for c in ("F", "B", "L", "R"):
                     sel = blk.target == c
                     ax.plot(D[sel, 0], D[sel, 1], ".", ms=1.5, color=col,
@@ -86,7 +87,7 @@ def write_figures(out: Path, doc: dict, by_code: dict, pe: dict, keep: dict) -> 
             blk = blocks[b]
             t = np.arange(len(blk.target)) / blk.fs
             for m, col in (("kinematic", "tab:red"), ("ica", "k")):
-                D = _norm(models[m], blk)
+                D = _norm(models[m], blk, normalise)
                 for i, name in enumerate(("x", "y", "phi", "theta")):
                     axes[i, j].plot(t, D[:, i], color=col, lw=0.7, label=m if i == 0 else None)
                     axes[i, j].set_ylabel(name)
@@ -98,10 +99,10 @@ def write_figures(out: Path, doc: dict, by_code: dict, pe: dict, keep: dict) -> 
     return paths
 
 
-def _norm(model, blk):
+def _norm(model, blk, normalise="block"):
     from .evaluation import block_outputs
 
-    return block_outputs(model, blk)
+    return block_outputs(model, blk, normalise)
 
 
 def _save(fig, path: Path, plt) -> Path:

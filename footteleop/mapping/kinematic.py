@@ -9,18 +9,43 @@ the boundary, so this mapping never goes past +-1 (plus noise).
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from ..errors import KinematicsError
 from .base import Mapping
 
 
+#: per device: raw row bytes -> pose (4,). The fits' cross-validation and the leave-one-trial-out
+#: evaluation ask for the poses of the same filtered rows again and again; a row's pose does not
+#: depend on the other rows of the batch (up to the solvers' ~1e-12 m agreement).
+_POSES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_POSES_MAX = 400_000
+
+
 def pose_from_forces(device, F: np.ndarray) -> np.ndarray:
     """Poses (n, 4) from readings (n, 8): ``device.pose_from_forces_batch``; where that refuses
     the lengths (closure residual over tolerance, which happens with filtered readings at a
     bottomed spring: the average of a contact force and a free reading gives lengths no rigid
-    pose meets), the Gauss-Newton least-squares pose of the same lengths (eq. 4) instead."""
-    F = np.atleast_2d(np.asarray(F, float))
+    pose meets), the Gauss-Newton least-squares pose of the same lengths (eq. 4) instead.
+    Rows seen before (same device, same bytes) come from a cache."""
+    F = np.ascontiguousarray(np.atleast_2d(np.asarray(F, float)))
+    try:
+        cache = _POSES.setdefault(device, {})
+    except TypeError:                       # a device that cannot be weakly referenced
+        return _poses(device, F)
+    keys = [r.tobytes() for r in F]
+    miss = [i for i, k in enumerate(keys) if k not in cache]
+    if miss:
+        if len(cache) + len(miss) > _POSES_MAX:
+            cache.clear()
+        for i, p in zip(miss, _poses(device, F[miss])):
+            cache[keys[i]] = p
+    return np.array([cache[k] for k in keys]).reshape(len(F), 4)
+
+
+def _poses(device, F: np.ndarray) -> np.ndarray:
     try:
         return device.pose_from_forces_batch(F)
     except KinematicsError:
@@ -32,6 +57,16 @@ def pose_from_forces(device, F: np.ndarray) -> np.ndarray:
         X, _ = kin.forward_numerical(device.base_points, device.mobile_points, L)
         theta = pitch_angle(F[:, 6], F[:, 7], cfg.levers, cfg.k_pitch, cfg.theta_stop)
         return np.column_stack([X, theta])
+
+
+def pose_minus_home(device, F: np.ndarray, home: np.ndarray) -> np.ndarray:
+    """pose(F) - pose(home), home (8,) for all rows or one row per sample (n, 8) (a fit on
+    several blocks, each with its own tare)."""
+    h = np.atleast_2d(np.asarray(home, float))
+    if len(h) == 1:
+        return pose_from_forces(device, F) - pose_from_forces(device, h)[0]
+    u, inv = np.unique(h, axis=0, return_inverse=True)
+    return pose_from_forces(device, F) - pose_from_forces(device, u)[inv.ravel()]
 
 
 class KinematicMapping(Mapping):
@@ -52,8 +87,7 @@ class KinematicMapping(Mapping):
         self.device = device
 
     def _raw(self, F, home):
-        dev = self._dev()
-        return pose_from_forces(dev, F) - pose_from_forces(dev, home)[0]
+        return pose_minus_home(self._dev(), F, home)
 
     def _params(self) -> dict:
         return {"device": "FootInterface.default()", "units": ["m", "m", "rad", "rad"]}
