@@ -110,3 +110,37 @@ def test_session_stream_end_is_a_clear_error(dev, truth):
     src.connect()
     with pytest.raises(CalibrationError, match="ended before"):
         run_session(src)
+
+
+def test_v2_session_adds_four_diagonals_and_fits_protocol_v2(dev, truth):
+    """Protocol v2: single1, then three trials of RF, LB, LTU, FTD. The stream is subject03's
+    single1 followed by the calibration rows of its diagonal block (mapping.protocol); the
+    session finds all 36 movements, labels the diagonal ones block ``diagonal``, and the fit
+    is a protocol-v2 model of the default mapping. (The virtual subject recorded its diagonal
+    block after a break, with the foot put back differently: its rest forces are shifted onto
+    single1's, as in one sitting; the fit still tares each block on its own rest.)"""
+    from footteleop.input.replay import ReplaySource
+    from footteleop.mapping import DEFAULT_MAPPING
+    from footteleop.mapping.protocol import V2_DIAGONALS, calibration_data
+
+    from footteleop.mapping.base import block_home
+
+    cal = calibration_data(truth, "v2")
+    F = cal.forces.copy()
+    d = cal.block == "diagonal"
+    F[d] = np.maximum(F[d] + block_home(F[~d]) - block_home(F[d]), 0.0)  # cells read >= 0
+    t = np.arange(len(cal)) / 50.0
+    src = ReplaySource("replay:v2", t, F, rate="fast")
+    src.connect()
+    s = run_session(src, protocol="v2")
+    assert s.k == 36 and [m[0] for m in s.movements[24::3]] == list(V2_DIAGONALS)
+    rec = s.recording()
+    assert rec.blocks() == ["single1", "diagonal"]
+    n = len(rec)
+    moving = cal.target[:n] != "home"
+    assert np.mean(rec.target[:n][moving] == cal.target[:n][moving]) > 0.85
+    assert set(rec.target[rec.block == "diagonal"]) == set(V2_DIAGONALS) | {"home"}
+    model = fit_session(rec, device=dev, protocol="v2")
+    assert model.name == DEFAULT_MAPPING and model.protocol == "v2"
+    acc = block_accuracy(model, split_blocks(truth, dev)["single2"], normalise="calibration")
+    assert acc > 0.85

@@ -70,8 +70,8 @@ def test_ridge_unmixes_exactly_on_linear_subject():
     rng = np.random.default_rng(2)
     A = rng.normal(size=(8, 4))
     rec = _linear_recording(A, seed=3)
-    m = fit_mapping("ours", rec, DEV)
-    assert m.name == DEFAULT_MAPPING == "ridge"
+    m = fit_mapping("ridge", rec, DEV)
+    assert fit_mapping("ours", rec, DEV).name == DEFAULT_MAPPING == "combo"
     G = (m.W / m.sigma) @ A
     G = G / np.abs(np.diag(G))[:, None]
     assert np.allclose(G, np.eye(4), atol=0.05), np.round(G, 3)
@@ -98,8 +98,9 @@ def test_accuracy_on_hand_made_subject(coupled):
     assert codes["kinematic"]["set1"]["F"] < 0.5 and codes["kinematic"]["set1"]["B"] < 0.5
     assert codes["kinematic"]["set1"]["L"] > 0.9  # the uncoupled directions stay clean
     for s in ("set1", "set2"):
-        assert res["ridge"][s] > 0.95
-        assert res["ridge"][s] > res["kinematic"][s] + 0.1
+        for m in ("ridge", "combo"):
+            assert res[m][s] > 0.95
+            assert res[m][s] > res["kinematic"][s] + 0.1
 
 
 def test_save_load_round_trip_identical(coupled, tmp_path):

@@ -11,7 +11,7 @@ HELP = "fit the mappings on a recording's single1 block and report direction acc
 
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("recording", help="recording CSV (bare names find the shipped cohort)")
-    p.add_argument("--method", help="one mapping (kinematic, ica, ridge, kernel/ours); default: all")
+    p.add_argument("--method", help="one mapping (kinematic, ica, ridge, combo/ours); default: all")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--normalise", choices=("calibration", "block"), default="calibration",
                    help="the table written to --json: calibration scales (live, default) or min-max "

@@ -2,8 +2,8 @@
 
 ``kinematic`` (forward kinematics, the paper's baseline), ``ica`` (the paper's FastICA mapping,
 section VI) and ``ridge`` (a supervised linear decoder chosen by
-cross-validation on the calibration block) and ``kernel`` (ours, the default: kernel ridge with
-random Fourier features, calibration protocol v2). One interface (``Mapping``): ``fit``, ``transform``,
+cross-validation on the calibration block) and ``combo`` (ours, the default: ridge on force,
+cross-DOF interaction and random Fourier features, fitted on calibration protocol v2). One interface (``Mapping``): ``fit``, ``transform``,
 ``step``, ``zero_band``, ``save``/``load_model`` (JSON). See docs/mapping.md.
 """
 
@@ -16,7 +16,7 @@ from pathlib import Path
 from ..errors import ModelError
 from .base import Mapping, default_zero_band
 from .ica import ICAMapping
-from .kernel import KernelMapping
+from .combo import ComboMapping
 from .kinematic import KinematicMapping
 from .ridge import RidgeMapping
 
@@ -24,10 +24,10 @@ MAPPINGS: dict[str, type[Mapping]] = {
     "kinematic": KinematicMapping,
     "ica": ICAMapping,
     "ridge": RidgeMapping,
-    "kernel": KernelMapping,
+    "combo": ComboMapping,
 }
 #: our mapping, the default everywhere (reports name it)
-DEFAULT_MAPPING = "kernel"
+DEFAULT_MAPPING = "combo"
 #: other names accepted by fit_mapping / --method
 ALIASES = {"ours": DEFAULT_MAPPING, "default": DEFAULT_MAPPING}
 
@@ -67,4 +67,4 @@ def load_model(path: str | os.PathLike) -> Mapping:
 
 
 __all__ = ["Mapping", "MAPPINGS", "DEFAULT_MAPPING", "ALIASES", "fit_mapping", "load_model",
-           "resolve_name", "default_zero_band", "KinematicMapping", "ICAMapping", "RidgeMapping", "KernelMapping"]
+           "resolve_name", "default_zero_band", "KinematicMapping", "ICAMapping", "RidgeMapping", "ComboMapping"]

@@ -1,0 +1,220 @@
+"""``combo``: ours, the default: a decoder for combined motions, fitted on calibration protocol v2.
+
+Why combined motions fail a decoder fitted on single directions (docs/mapping.md, measured): a
+subject does not produce a diagonal as the sum of its two singles. On the boundary of the
+workspace, one DOF gives way to the other (the pedal's reachable set is not a box, so part of
+the push becomes isometric force), a DOF is attenuated or boosted by the other's activity,
+the coupled DOFs lag; a linear map of force cannot represent "x reads smaller *when y is also
+active*", and a map fitted without any diagonal cannot know how much smaller. So:
+
+1. calibration protocol v2 (mapping/protocol.py): set 1 plus three trials of RF, LB, LTU, FTD;
+2. a first linear stage u = W1 z (ridge, lam 1) on z = (f_c - f_0) / sigma;
+3. features that carry the interaction, sign-symmetric so that what RF and LB teach transfers
+   to LF and RB (and LTU, FTD to the other x-theta and y-theta diagonals):
+
+       phi(z) = [ z,  (u_j |u_k|)_{j != k} (12),  c (cos(Omega z + b) - cos b) ]
+
+   the last block optional random Fourier features (Rahimi & Recht 2007; Omega (D x 8) ~
+   N(0, 1/ell^2), b ~ U(0, 2 pi), c = sqrt(2/D): a Gaussian-kernel ridge at linear cost);
+   every block is 0 at z = 0, so home maps to exactly 0;
+4. r = W phi(z), W = argmin sum_k w_k ||W phi(z_k) - y_k||^2 + lam ||W||^2, targets
+   y_k = intent(code_k) x progress as in ``ridge`` (diagonal samples weighted by w).
+
+Hyper-parameters (lam, ell in {inf (no RFF), 4}, w) are chosen on the calibration data only,
+never on a test block: the mean of leave-one-trial-out accuracy (three folds) and
+leave-one-diagonal-out accuracy over the four calibration diagonals (fit without that
+diagonal's trials, score on them: the estimate for *combinations not calibrated on*, which is
+what set 3, the eight held-out diagonals, asks). Without diagonal trials (a v1 session) the
+interaction block is dropped (nothing to learn it from) and the model says protocol v1.
+
+``step`` works on one sample with three small matrix-vector products, 12 products and (with
+RFF) D cosines; ``_raw`` is the batch reference form (tested equal). Saved as JSON arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..directions import DIAGONAL, HOME
+from ..metrics import direction_accuracy
+from .base import Mapping, _mat, _vec, apply_scale, piecewise_scale
+from .ica import zscore_sigma
+from .ridge import _targets
+
+N_FEATURES = 64
+LAMBDA1 = 1.0
+ELLS = (math.inf, 4.0)
+LAMBDAS = (30.0, 100.0, 300.0)
+V1_LAMBDAS = (0.1, 1.0, 10.0)       # without diagonals: no interaction block to hold down
+DIAGONAL_WEIGHTS = (0.3, 1.0)
+#: (j, k) of the interaction terms u_j |u_k|, j != k
+PAIRS = tuple((j, k) for j in range(4) for k in range(4) if j != k)
+_PJ = np.array([p[0] for p in PAIRS])
+_PK = np.array([p[1] for p in PAIRS])
+
+
+def interactions(u: np.ndarray) -> np.ndarray:
+    """(n, 12): u_j |u_k| for the pairs j != k (PAIRS order)."""
+    return u[:, _PJ] * np.abs(u[:, _PK])
+
+
+def features(z: np.ndarray, W1: np.ndarray | None, Om: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """phi(z) (n, 8 [+ 12] [+ D]) of z (n, 8); W1 None = no interaction block."""
+    parts = [z]
+    if W1 is not None:
+        parts.append(interactions(z @ W1.T))
+    if Om.shape[0]:
+        parts.append(math.sqrt(2.0 / Om.shape[0]) * (np.cos(z @ Om.T + b) - np.cos(b)))
+    return np.hstack(parts) if len(parts) > 1 else z
+
+
+def _ridge(P: np.ndarray, Y: np.ndarray, w: np.ndarray, lam: float) -> np.ndarray:
+    Pw = P * w[:, None]
+    return np.linalg.solve(Pw.T @ P + lam * np.eye(P.shape[1]), Pw.T @ Y).T
+
+
+class ComboMapping(Mapping):
+    name = "combo"
+    protocol = "v2"
+
+    def __init__(self, n_features: int = N_FEATURES, ells=ELLS, lambdas=LAMBDAS,
+                 diagonal_weights=DIAGONAL_WEIGHTS, random_state: int = 0):
+        super().__init__()
+        self.n_features = int(n_features)
+        self.ells = tuple(ells)
+        self.lambdas = tuple(lambdas)
+        self.diagonal_weights = tuple(diagonal_weights)
+        self.seed = random_state
+        self.sigma = np.ones(8)
+        self.W1: np.ndarray | None = None
+        self.Om = np.zeros((0, 8))
+        self.b = np.zeros(0)
+        self.W = np.zeros((4, 8))
+        self.ell = math.inf
+        self.lam = float("nan")
+        self.wdiag = 1.0
+        self._prep()
+
+    def _draw(self, ell: float) -> tuple[np.ndarray, np.ndarray]:
+        if not math.isfinite(ell):
+            return np.zeros((0, 8)), np.zeros(0)
+        rng = np.random.default_rng(self.seed)
+        return rng.standard_normal((self.n_features, 8)) / ell, rng.uniform(0.0, 2.0 * math.pi,
+                                                                              self.n_features)
+
+    def _prep(self) -> None:
+        """Constants of the one-sample path: 1/sigma, cos b, W split by feature block."""
+        D = self.Om.shape[0]
+        q = 12 if self.W1 is not None else 0
+        self._inv_sigma = 1.0 / self.sigma
+        self._cb = np.cos(self.b)
+        self._Wz = np.ascontiguousarray(self.W[:, :8])
+        self._Wq = np.ascontiguousarray(self.W[:, 8:8 + q])
+        self._Wr = np.ascontiguousarray(self.W[:, 8 + q:] * (math.sqrt(2.0 / D) if D else 0.0))
+        self._W1 = None if self.W1 is None else np.ascontiguousarray(self.W1)
+        # sum_{j != k} Wq[o, (j, k)] u_j |u_k| = sum_j (T |u|)[o, j] u_j with T (4, 4, 4) zero
+        # on j == k: two small products instead of gathering the 12 pairs
+        T = np.zeros((4, 4, 4))
+        if q:
+            T[:, _PJ, _PK] = self._Wq
+        self._T = T.reshape(16, 4)
+
+    # -- fitting -------------------------------------------------------------------------------
+    def _fit_raw(self, cal, device, F, home) -> None:
+        from .evaluation import moving_mask
+
+        f = F - home
+        self.sigma = zscore_sigma(f)
+        z = f / self.sigma
+        Y, _ = _targets(z, cal, "progress")
+        moving = moving_mask(F, home, device, cal.sample_rate_hz)
+        is_diag = np.isin(cal.target, DIAGONAL)
+        has_diag = bool(is_diag.any())
+        weights = self.diagonal_weights if has_diag else (1.0,)
+        lambdas = self.lambdas if has_diag else V1_LAMBDAS
+        folds = [cal.trial == h for h in (1, 2, 3) if np.any(cal.trial == h)]
+        lodo = [cal.target == c for c in sorted(set(cal.target[is_diag]))]
+        cv = {}
+        best = None
+        for ell in self.ells:
+            Om, b = self._draw(ell)
+            R = features(z, None, Om, b)[:, 8:]          # the RFF block (fold-independent)
+            for w in weights:
+                wr = np.where(is_diag, w, 1.0)
+
+                def design(train):
+                    W1 = _ridge(z[train], Y[train], wr[train], LAMBDA1) if has_diag else None
+                    parts = [z] + ([interactions(z @ W1.T)] if W1 is not None else []) + [R]
+                    return W1, np.hstack(parts)
+
+                fold_designs = [(test, design(~test)[1]) for test in folds + lodo]
+                for lam in lambdas:
+                    scores = []
+                    for test, P in fold_designs:
+                        W = _ridge(P[~test], Y[~test], wr[~test], lam)
+                        r = P @ W.T
+                        D = apply_scale(r[test], *piecewise_scale(r[~test]))
+                        keep = moving[test]
+                        scores.append(direction_accuracy(D[keep], cal.target[test][keep],
+                                                         band=self.zero_band))
+                    s = float(np.nanmean(scores[:len(folds)]))
+                    if lodo:
+                        s = 0.5 * (s + float(np.nanmean(scores[len(folds):])))
+                    key = f"ell={ell:g}:lam={lam:g}:w={w:g}"
+                    cv[key] = s
+                    # ties: the simpler model (no RFF, more regularisation, less diagonal weight)
+                    rank = (round(s, 4), -ell if math.isfinite(ell) else 1.0, lam, -w)
+                    if best is None or rank > best[0]:
+                        best = (rank, ell, lam, w, Om, b)
+        _, self.ell, self.lam, self.wdiag, self.Om, self.b = best
+        wr = np.where(is_diag, self.wdiag, 1.0)
+        self.W1 = _ridge(z, Y, wr, LAMBDA1) if has_diag else None
+        P = features(z, self.W1, self.Om, self.b)
+        self.W = _ridge(P, Y, wr, self.lam)
+        self._prep()
+        self.info = {"cv_accuracy": cv,
+                     "chosen": f"ell={self.ell:g}:lam={self.lam:g}:w={self.wdiag:g}",
+                     "cv": "leave-one-trial-out" + (" + leave-one-diagonal-out" if lodo else "")
+                     + f" on the calibration data (protocol {self.protocol})",
+                     "interactions": self.W1 is not None}
+
+    # -- use -----------------------------------------------------------------------------------
+    def _raw(self, F, home):
+        return features((F - home) / self.sigma, self.W1, self.Om, self.b) @ self.W.T
+
+    def _raw_one(self, f):
+        z = (f - self.home) * self._inv_sigma
+        r = self._Wz @ z
+        if self._W1 is not None:
+            u = self._W1 @ z
+            r += (self._T @ np.abs(u)).reshape(4, 4) @ u
+        if self._Wr.shape[1]:
+            r += self._Wr @ (np.cos(self.Om @ z + self.b) - self._cb)
+        return r
+
+    # -- persistence ---------------------------------------------------------------------------
+    def _params(self) -> dict:
+        return {"sigma": self.sigma.tolist(),
+                "W1": None if self.W1 is None else self.W1.tolist(),
+                "omega": self.Om.tolist(), "phase": self.b.tolist(), "W": self.W.tolist(),
+                "ell": self.ell if math.isfinite(self.ell) else "inf", "lambda": self.lam,
+                "diagonal_weight": self.wdiag, "n_features": int(self.Om.shape[0]),
+                "random_state": self.seed,
+                "features": "[z, u_j |u_k| (j != k, u = W1 z), sqrt(2/D) (cos(omega z + phase) "
+                            "- cos(phase))], z = (f - home) / sigma"}
+
+    def _load_params(self, d: dict) -> None:
+        self.sigma = _vec(d["sigma"], 8, "sigma")
+        self.W1 = None if d.get("W1") is None else _mat(d["W1"], (4, 8), "W1")
+        D = int(d["n_features"])
+        self.Om = _mat(d["omega"], (D, 8), "omega") if D else np.zeros((0, 8))
+        self.b = np.asarray(d["phase"], float).reshape(D)
+        q = 12 if self.W1 is not None else 0
+        self.W = _mat(d["W"], (4, 8 + q + D), "W")
+        self.ell = float(d.get("ell", "inf"))
+        self.lam = float(d.get("lambda", float("nan")))
+        self.wdiag = float(d.get("diagonal_weight", 1.0))
+        self.n_features = D
+        self._prep()

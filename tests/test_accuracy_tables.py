@@ -1,0 +1,158 @@
+"""The accuracy tables of docs/mapping.md, pinned (issue 10, part 4).
+
+``tests/accuracy_tables.json`` holds the full tables of cohorts v1 and v2 (every method, both
+normalisations, every key, per subject), written by ``python tests/test_accuracy_tables.py``
+(= ``footteleop reproduce --cohort v1|v2``, ~25 s a subject on an idle core). The tests:
+
+* the cohort means in the JSON are the figures printed in docs/mapping.md (so the documented
+  table and the pins cannot drift apart);
+* a subset of subjects is recomputed from the shipped CSVs and must match its pinned
+  per-subject figures within +-2 points, every method, both normalisations, every key
+  (recomputing all 20 subjects takes minutes on this machine; set FOOTTELEOP_FULL_TABLES=1 to
+  recompute both cohorts whole and check the means within +-2 points);
+* a decoder fitted on one subject and tested on another does worse than the subject's own.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent
+PINS = HERE / "accuracy_tables.json"
+DOC = HERE.parent / "docs" / "mapping.md"
+COHORTS = {"v1": "subjects", "v2": "subjects_v2"}
+SUBSET = {"v1": ("subject02", "subject07"), "v2": ("subject04",)}
+TOL = 0.02
+
+
+def _folder(cohort: str) -> Path:
+    from footteleop.paths import PACKAGE_DIR
+
+    return PACKAGE_DIR / "data" / COHORTS[cohort]
+
+
+def compute(cohort: str, subjects=None) -> dict:
+    """{normalise: {method: {key: {subject: accuracy}}}} over the given subjects."""
+    from footteleop.device import FootInterface
+    from footteleop.mapping import MAPPINGS
+    from footteleop.mapping.evaluation import subject_accuracy
+    from footteleop.recording import read_recording
+
+    dev = FootInterface.default()
+    out: dict = {}
+    for f in sorted(_folder(cohort).glob("subject*.csv")):
+        if subjects and f.stem not in subjects:
+            continue
+        res, _ = subject_accuracy(read_recording(f), list(MAPPINGS), dev)
+        for n, methods in res.items():
+            for m, keys in methods.items():
+                for k, v in keys.items():
+                    out.setdefault(n, {}).setdefault(m, {}).setdefault(k, {})[f.stem] = v
+    return out
+
+
+def _pins() -> dict:
+    if not PINS.is_file():
+        pytest.skip(f"{PINS.name} missing: run python tests/test_accuracy_tables.py")
+    return json.loads(PINS.read_text())
+
+
+def _available(cohort: str) -> bool:
+    return any(_folder(cohort).glob("subject*.csv"))
+
+
+@pytest.fixture(scope="module")
+def recomputed():
+    return {c: compute(c, SUBSET[c]) for c in COHORTS if _available(c) and c in _pins()}
+
+
+def test_documented_means_are_the_pinned_ones():
+    """Every 'method | normalise | set...' row of docs/mapping.md's pinned tables equals the
+    JSON's cohort means (to the printed 0.1)."""
+    pins = _pins()
+    text = DOC.read_text()
+    rows = re.findall(r"^\| (v[12]) \| (calibration|block) \| (\w+)[^|]*\|(.*)\|\s*$", text, re.M)
+    assert rows, "docs/mapping.md has no pinned table rows"
+    keys = ("set1", "set1_loto", "set2", "set3", "set3_heldout")
+    seen = 0
+    for cohort, norm, method, cells in rows:
+        vals = [c.strip() for c in cells.split("|")]
+        for k, cell in zip(keys, vals):
+            mean = re.match(r"([\d.]+)", cell)
+            if not mean:
+                continue
+            per = pins[cohort][norm][method][k]
+            assert abs(100 * np.mean(list(per.values())) - float(mean.group(1))) <= 0.051, \
+                (cohort, norm, method, k)
+            seen += 1
+    assert seen >= 40
+
+
+def test_subset_matches_pins_within_two_points(recomputed):
+    pins = _pins()
+    bad = []
+    n = 0
+    for cohort, res in recomputed.items():
+        for norm, methods in res.items():
+            for m, keys in methods.items():
+                for k, per in keys.items():
+                    for subj, v in per.items():
+                        p = pins[cohort][norm][m][k][subj]
+                        n += 1
+                        if not (np.isnan(v) and np.isnan(p)) and not abs(v - p) <= TOL:
+                            bad.append(f"{cohort} {norm} {m} {k} {subj}: {100 * v:.1f} vs pinned {100 * p:.1f}")
+    assert n > 0 and not bad, "\n".join(bad)
+
+
+@pytest.mark.skipif(os.environ.get("FOOTTELEOP_FULL_TABLES") != "1",
+                    reason="whole cohorts take minutes: set FOOTTELEOP_FULL_TABLES=1")
+def test_full_cohorts_match_pinned_means():
+    pins = _pins()
+    for cohort in pins:
+        res = compute(cohort)
+        for norm, methods in res.items():
+            for m, keys in methods.items():
+                for k, per in keys.items():
+                    ref = np.nanmean(list(pins[cohort][norm][m][k].values()))
+                    assert abs(np.nanmean(list(per.values())) - ref) <= TOL, (cohort, norm, m, k)
+
+
+def test_decoder_is_not_subject_blind():
+    """Fitted on subject A, scored on subject B's set 2 (B's own home and calibration-free
+    per-block scales so only the map differs): worse than B's own decoder, for ridge and ours."""
+    from footteleop.device import FootInterface
+    from footteleop.mapping import fit_mapping
+    from footteleop.mapping.evaluation import block_accuracy, split_blocks
+    from footteleop.recording import read_recording
+
+    dev = FootInterface.default()
+    a, b = read_recording("subject01.csv"), read_recording("subject06.csv")
+    blk = split_blocks(b, dev)["single2"]
+    for m in ("ridge", "combo"):
+        own = block_accuracy(fit_mapping(m, b, dev), blk, "block")
+        other = block_accuracy(fit_mapping(m, a, dev), blk, "block")
+        print(f"\n{m}: subject06's set 2 with its own model {100 * own:.1f} %, "
+              f"with subject01's {100 * other:.1f} %")
+        assert own > other + 0.1
+
+
+if __name__ == "__main__":           # regenerate the pins (after a deliberate change)
+    sys.path.insert(0, str(HERE.parent))
+    doc = {c: compute(c) for c in (sys.argv[1:] or COHORTS) if _available(c)}
+    if PINS.is_file():
+        doc = {**json.loads(PINS.read_text()), **doc}
+    PINS.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    for c, res in doc.items():
+        for n, methods in res.items():
+            for m, keys in methods.items():
+                cells = " | ".join(f"{100 * np.nanmean(list(keys[k].values())):.1f} +- "
+                                   f"{100 * np.nanstd(list(keys[k].values()), ddof=1):.1f}"
+                                   for k in ("set1", "set1_loto", "set2", "set3", "set3_heldout"))
+                print(f"| {c} | {n} | {m} | {cells} |")
