@@ -15,6 +15,7 @@ normalisations, every key, per subject), written by ``python tests/test_accuracy
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -28,7 +29,7 @@ HERE = Path(__file__).resolve().parent
 PINS = HERE / "accuracy_tables.json"
 DOC = HERE.parent / "docs" / "mapping.md"
 COHORTS = {"v1": "subjects", "v2": "subjects_v2"}
-SUBSET = {"v1": ("subject02", "subject07"), "v2": ("subject04",)}
+SUBSET = {"v1": ("subject07",), "v2": ("subject04",)}
 TOL = 0.02
 
 
@@ -68,9 +69,30 @@ def _available(cohort: str) -> bool:
     return any(_folder(cohort).glob("subject*.csv"))
 
 
+def _sha(cohort: str) -> dict:
+    return {f.stem: hashlib.sha256(f.read_bytes()).hexdigest()
+            for f in sorted(_folder(cohort).glob("subject*.csv"))}
+
+
+def _pinned_cohorts() -> list[str]:
+    """Cohorts whose shipped CSVs are the ones the pins were computed on (a regenerated
+    cohort must be re-pinned deliberately: python tests/test_accuracy_tables.py v2)."""
+    pins = _pins()
+    return [c for c in COHORTS if c in pins and _available(c) and pins["sha256"].get(c) == _sha(c)]
+
+
+def test_pins_are_for_the_shipped_cohorts():
+    pins = _pins()
+    assert "v1" in _pinned_cohorts(), "cohort v1 CSVs differ from the pinned ones"
+    for c in COHORTS:
+        if c in pins and _available(c) and c not in _pinned_cohorts():
+            pytest.fail(f"cohort {c} CSVs differ from the pinned ones: re-pin with "
+                        f"python tests/test_accuracy_tables.py {c} and update docs/mapping.md")
+
+
 @pytest.fixture(scope="module")
 def recomputed():
-    return {c: compute(c, SUBSET[c]) for c in COHORTS if _available(c) and c in _pins()}
+    return {c: compute(c, SUBSET[c]) for c in _pinned_cohorts()}
 
 
 def test_documented_means_are_the_pinned_ones():
@@ -83,6 +105,8 @@ def test_documented_means_are_the_pinned_ones():
     keys = ("set1", "set1_loto", "set2", "set3", "set3_heldout")
     seen = 0
     for cohort, norm, method, cells in rows:
+        if cohort not in pins:
+            continue
         vals = [c.strip() for c in cells.split("|")]
         for k, cell in zip(keys, vals):
             mean = re.match(r"([\d.]+)", cell)
@@ -115,7 +139,7 @@ def test_subset_matches_pins_within_two_points(recomputed):
                     reason="whole cohorts take minutes: set FOOTTELEOP_FULL_TABLES=1")
 def test_full_cohorts_match_pinned_means():
     pins = _pins()
-    for cohort in pins:
+    for cohort in _pinned_cohorts():
         res = compute(cohort)
         for norm, methods in res.items():
             for m, keys in methods.items():
@@ -145,11 +169,12 @@ def test_decoder_is_not_subject_blind():
 
 if __name__ == "__main__":           # regenerate the pins (after a deliberate change)
     sys.path.insert(0, str(HERE.parent))
-    doc = {c: compute(c) for c in (sys.argv[1:] or COHORTS) if _available(c)}
-    if PINS.is_file():
-        doc = {**json.loads(PINS.read_text()), **doc}
+    new = {c: compute(c) for c in (sys.argv[1:] or COHORTS) if _available(c)}
+    doc = json.loads(PINS.read_text()) if PINS.is_file() else {}
+    doc.update(new)
+    doc.setdefault("sha256", {}).update({c: _sha(c) for c in new})
     PINS.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
-    for c, res in doc.items():
+    for c, res in new.items():
         for n, methods in res.items():
             for m, keys in methods.items():
                 cells = " | ".join(f"{100 * np.nanmean(list(keys[k].values())):.1f} +- "

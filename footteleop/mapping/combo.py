@@ -27,8 +27,9 @@ diagonal's trials, score on them: the estimate for *combinations not calibrated 
 what set 3, the eight held-out diagonals, asks). Without diagonal trials (a v1 session) the
 interaction block is dropped (nothing to learn it from) and the model says protocol v1.
 
-``step`` works on one sample with three small matrix-vector products, 12 products and (with
-RFF) D cosines; ``_raw`` is the batch reference form (tested equal). Saved as JSON arrays.
+``step`` works on one sample: one 8 x 8 product gives u and the linear part, two small
+products the interaction block, (with RFF) one D x 8 product and D cosines; ``_raw`` is the
+batch reference form (tested equal to 1e-12). Saved as JSON arrays.
 """
 
 from __future__ import annotations
@@ -105,21 +106,25 @@ class ComboMapping(Mapping):
                                                                               self.n_features)
 
     def _prep(self) -> None:
-        """Constants of the one-sample path: 1/sigma, cos b, W split by feature block."""
+        """Constants of the one-sample path, with 1/sigma folded into every matrix that meets z:
+        V = [W1; Wz] / sigma (8 x 8), T (16 x 4) for the interaction block (below), Omega /
+        sigma and W's RFF block pre-scaled by c."""
         D = self.Om.shape[0]
         q = 12 if self.W1 is not None else 0
-        self._inv_sigma = 1.0 / self.sigma
-        self._cb = np.cos(self.b)
-        self._Wz = np.ascontiguousarray(self.W[:, :8])
-        self._Wq = np.ascontiguousarray(self.W[:, 8:8 + q])
-        self._Wr = np.ascontiguousarray(self.W[:, 8 + q:] * (math.sqrt(2.0 / D) if D else 0.0))
-        self._W1 = None if self.W1 is None else np.ascontiguousarray(self.W1)
+        inv = 1.0 / self.sigma
+        Wz = self.W[:, :8]
+        Wq = self.W[:, 8:8 + q]
+        self._V = np.ascontiguousarray(np.vstack([self.W1 if q else np.zeros((4, 8)), Wz]) * inv)
         # sum_{j != k} Wq[o, (j, k)] u_j |u_k| = sum_j (T |u|)[o, j] u_j with T (4, 4, 4) zero
         # on j == k: two small products instead of gathering the 12 pairs
         T = np.zeros((4, 4, 4))
         if q:
-            T[:, _PJ, _PK] = self._Wq
+            T[:, _PJ, _PK] = Wq
         self._T = T.reshape(16, 4)
+        self._Om = np.ascontiguousarray(self.Om * inv)
+        self._cb = np.cos(self.b)
+        self._Wr = np.ascontiguousarray(self.W[:, 8 + q:] * (math.sqrt(2.0 / D) if D else 0.0))
+        self._q = bool(q)
 
     # -- fitting -------------------------------------------------------------------------------
     def _fit_raw(self, cal, device, F, home) -> None:
@@ -185,13 +190,14 @@ class ComboMapping(Mapping):
         return features((F - home) / self.sigma, self.W1, self.Om, self.b) @ self.W.T
 
     def _raw_one(self, f):
-        z = (f - self.home) * self._inv_sigma
-        r = self._Wz @ z
-        if self._W1 is not None:
-            u = self._W1 @ z
-            r += (self._T @ np.abs(u)).reshape(4, 4) @ u
+        d = f - self.home
+        y = self._V @ d                  # [u, Wz z]
+        r = y[4:]
+        if self._q:
+            u = y[:4]
+            r = r + (self._T @ np.abs(u)).reshape(4, 4) @ u
         if self._Wr.shape[1]:
-            r += self._Wr @ (np.cos(self.Om @ z + self.b) - self._cb)
+            r = r + self._Wr @ (np.cos(self._Om @ d + self.b) - self._cb)
         return r
 
     # -- persistence ---------------------------------------------------------------------------
