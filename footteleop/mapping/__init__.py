@@ -1,8 +1,9 @@
 """Subject models: eight load-cell forces -> four normalised DOFs D = (x, y, phi, theta).
 
 ``kinematic`` (forward kinematics, the paper's baseline), ``ica`` (the paper's FastICA mapping,
-section VI) and ``ridge`` (ours, the default: a supervised linear decoder chosen by
-cross-validation on the calibration block). One interface (``Mapping``): ``fit``, ``transform``,
+section VI) and ``ridge`` (a supervised linear decoder chosen by
+cross-validation on the calibration block) and ``combo`` (ours, the default: ridge on force,
+cross-DOF interaction and random Fourier features, fitted on calibration protocol v2). One interface (``Mapping``): ``fit``, ``transform``,
 ``step``, ``zero_band``, ``save``/``load_model`` (JSON). See docs/mapping.md.
 """
 
@@ -15,6 +16,7 @@ from pathlib import Path
 from ..errors import ModelError
 from .base import Mapping, default_zero_band
 from .ica import ICAMapping
+from .combo import ComboMapping
 from .kinematic import KinematicMapping
 from .ridge import RidgeMapping
 
@@ -22,9 +24,10 @@ MAPPINGS: dict[str, type[Mapping]] = {
     "kinematic": KinematicMapping,
     "ica": ICAMapping,
     "ridge": RidgeMapping,
+    "combo": ComboMapping,
 }
 #: our mapping, the default everywhere (reports name it)
-DEFAULT_MAPPING = "ridge"
+DEFAULT_MAPPING = "combo"
 #: other names accepted by fit_mapping / --method
 ALIASES = {"ours": DEFAULT_MAPPING, "default": DEFAULT_MAPPING}
 
@@ -55,9 +58,10 @@ def mapping_class(name: str) -> type[Mapping]:
     return cls
 
 
-def fit_mapping(name: str, calibration, device=None) -> Mapping:
-    """A fitted mapping of method ``name`` on the calibration recording (its single1 block)."""
-    return mapping_class(name)().fit(calibration, device)
+def fit_mapping(name: str, calibration, device=None, protocol: str | None = None) -> Mapping:
+    """A fitted mapping of method ``name`` on the calibration part of a recording (protocol v1:
+    its single1 block; v2: plus four diagonals, mapping/protocol.py; default: the method's)."""
+    return mapping_class(name)().fit(calibration, device, protocol)
 
 
 def load_model(path: str | os.PathLike) -> Mapping:
@@ -81,4 +85,5 @@ def load_model(path: str | os.PathLike) -> Mapping:
 
 
 __all__ = ["Mapping", "MAPPINGS", "DEFAULT_MAPPING", "ALIASES", "fit_mapping", "load_model",
-           "resolve_name", "mapping_class", "default_zero_band", "KinematicMapping", "ICAMapping", "RidgeMapping"]
+           "resolve_name", "mapping_class", "default_zero_band", "KinematicMapping", "ICAMapping",
+           "RidgeMapping", "ComboMapping"]
