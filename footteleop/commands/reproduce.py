@@ -115,9 +115,3 @@ def _cell(r: dict) -> str:
         return f"{100 * r['mean']:8.1f}  (n=1)  "
     return f"{100 * r['mean']:8.1f} +- {100 * r['sd']:4.1f}"
 
-
-def _mean_sd(r: dict, n: int) -> str:
-    """"mean +- sd" in %, or "mean (n=1)" where one subject has no spread (never "+- nan")."""
-    if n < 2 or r["sd"] != r["sd"]:
-        return f"{100 * r['mean']:6.1f}  (n={n}) "
-    return f"{100 * r['mean']:6.1f} +- {100 * r['sd']:4.1f} "
