@@ -135,7 +135,11 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
 def test_cli_accuracy_and_readme(tmp_path, capsys):
     a, l, md = tmp_path / "a.json", tmp_path / "l.json", tmp_path / "r.md"
     assert main(["bench", "accuracy", "--quick", "--json", str(a)]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out.lower()                    # one subject: "mean (n=1)", not "+- nan"
     acc = json.loads(a.read_text())
+    if any(v["n_subjects"] < 2 for sets in acc["direction"]["methods"].values() for v in sets.values()):
+        assert "(n=1)" in out
     for method, sets in acc["direction"]["methods"].items():
         for s, v in sets.items():
             assert 0.0 <= v["mean"] <= 100.0, (method, s)
@@ -150,6 +154,7 @@ def test_cli_accuracy_and_readme(tmp_path, capsys):
     assert "(`floor_us`) | 5 us | 9 us | 20 us |" in text and "Measured on" in text
     assert "(`cycle_us`) | not run |" in text          # a missing row says so, never a number
     assert "direction identification accuracy" in text and "RCM error" in text
+    assert "nan" not in text.lower()
 
 
 def test_cli_readme_missing_json_is_a_one_line_error(tmp_path, capsys):
