@@ -25,6 +25,7 @@ def test_evaluate_one_method_and_bad_file(tmp_path, capsys):
     out = tmp_path / "k.json"
     assert main(["evaluate", "subject03.csv", "--method", "kinematic", "--json", str(out)]) == 0
     assert list(json.loads(out.read_text())["methods"]) == ["kinematic"]
+    assert f"evaluate: wrote {out}" in capsys.readouterr().err       # says where it wrote
     bad = tmp_path / "bad.csv"
     bad.write_text("t,f1\n0,1\n")
     assert main(["evaluate", str(bad)]) == 2
