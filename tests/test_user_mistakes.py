@@ -298,3 +298,17 @@ def test_readme_caption_matches_the_image():
     from footteleop.viewer.scene import ARM_COLORS
 
     assert ARM_COLORS["right"][2] > 0.8 and ARM_COLORS["left"][0] > 0.8   # right blue, left red
+
+
+def test_tare_reaches_the_deadman():
+    """The live tare's f0 is what the deadman compares against (it kept a float copy of the
+    device's home before Deadman.set_home)."""
+    from footteleop.command.deadman import Deadman
+
+    h0 = np.full(8, 5.6)
+    h1 = h0 + 1.0                              # the subject's tared rest, 1 N above
+    d = Deadman(h0, tolerance=0.25, hold=0.1, release=0.4)
+    d.set_home(h1)
+    on = [d.step(h1, 0.01 * k) for k in range(30)]
+    assert on[0] and not on[-1]                # quiet at the new home -> foot off
+    assert d.step(h0, 0.5)                     # 1 N away from it -> foot on

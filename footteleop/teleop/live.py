@@ -406,9 +406,8 @@ class LiveLoop:
             if model is not None and hasattr(model, "set_home"):
                 model.set_home(f0)
             deadman = getattr(getattr(self.pipeline, "command", None), "deadman", None)
-            if deadman is not None:           # foot off = back at *this* rest pretension
-                deadman.set_home(f0) if hasattr(deadman, "set_home") else deadman.home.__setitem__(
-                    slice(None), f0)
+            if deadman is not None:
+                deadman.set_home(f0)          # foot off = back at *this* rest pretension
             self.tared = True
             self.tares += 1
             self.alert("tared (f0 from a %.1f s rest window); %s" % (
