@@ -31,6 +31,7 @@ def test_evaluate_one_method_and_bad_file(tmp_path, capsys):
     assert main(["evaluate", "subject03.csv", "--method", "kinematic", "--json", str(out)]) == 0
     r = json.loads(out.read_text())["methods"]
     assert list(r) == ["kinematic"] and 0.0 <= r["kinematic"]["set1_loto"] <= 1.0
+    assert f"evaluate: wrote {out}" in capsys.readouterr().err       # says where it wrote
     bad = tmp_path / "bad.csv"
     bad.write_text("t,f1\n0,1\n")
     assert main(["evaluate", str(bad)]) == 2
