@@ -34,6 +34,10 @@ import numpy as np
 from .directions import ALL_CODES, BLOCKS
 from .errors import RecordingError
 from .paths import resolve_recording
+from .safety.bounded import MAX_LINE, kind_of, parse_float, parse_int
+
+#: ``# sample_rate_hz`` must lie in (0, MAX_RATE_HZ]
+MAX_RATE_HZ = 1e6
 
 FORMAT_VERSION = 1
 FORCE_COLUMNS = tuple(f"f{i}" for i in range(1, 9))
@@ -98,7 +102,7 @@ class Recording:
     def sample_rate_hz(self) -> float:
         """``# sample_rate_hz`` if given, else 1 / median(dt)."""
         if "sample_rate_hz" in self.meta:
-            return float(self.meta["sample_rate_hz"])
+            return check_rate(self.meta["sample_rate_hz"], self.name)
         if len(self.t) < 2:
             return float("nan")
         return float(1.0 / np.median(np.diff(self.t)))
@@ -140,6 +144,16 @@ class Recording:
                          self.target[mask], dict(self.meta), self.path)
 
 
+def check_rate(value: str, where: str) -> float:
+    """``# sample_rate_hz`` as a float in (0, MAX_RATE_HZ] Hz, else a one-line RecordingError."""
+    value = str(value).strip()
+    v = parse_float(value)
+    if v is None or not (math.isfinite(v) and 0 < v <= MAX_RATE_HZ):
+        raise RecordingError(f"{where}: sample_rate_hz {value[:40]!r} is not a rate in Hz "
+                             f"(a finite number in (0, {MAX_RATE_HZ:g}])")
+    return v
+
+
 def _labels(a, n: int) -> np.ndarray:
     if a is None:
         return np.full(n, "", dtype=object)
@@ -168,14 +182,33 @@ class _Parser:
         return RecordingError(f"{where}: {fault}")
 
     def lines(self) -> Iterator[tuple[int, str]]:
+        import stat
+
+        # a FIFO or device would block open() or never end: only regular files are read
         try:
-            fh = open(self.path, "rb")
+            st = os.stat(self.path)
         except FileNotFoundError:
             raise self.fail(None, "recording not found") from None
         except OSError as exc:
             raise self.fail(None, f"cannot open recording ({exc.strerror})") from None
+        if not stat.S_ISREG(st.st_mode):
+            raise self.fail(None, f"is {kind_of(st.st_mode)}, not a recording file")
+        try:
+            fh = open(self.path, "rb")
+        except OSError as exc:
+            raise self.fail(None, f"cannot open recording ({exc.strerror})") from None
         with fh:
-            for lineno, raw in enumerate(fh, 1):
+            lineno = 0
+            while True:
+                # bounded: never more than MAX_LINE + 1 bytes of one line in memory
+                raw = fh.readline(MAX_LINE + 2)
+                if not raw:
+                    break
+                lineno += 1
+                if len(raw) > MAX_LINE + 1 or (len(raw) == MAX_LINE + 1
+                                               and not raw.endswith(b"\n")):
+                    raise self.fail(lineno, f"line longer than {MAX_LINE} bytes: not a "
+                                            "recording row")
                 if b"\x00" in raw:
                     raise self.fail(lineno, "binary data (NUL byte): not a CSV recording")
                 try:
@@ -207,10 +240,10 @@ class _Parser:
         vals = np.empty(9)
         for k, c in enumerate(("t",) + FORCE_COLUMNS):
             s = cells[self.index[c]].strip()
-            try:
-                v = float(s)
-            except ValueError:
-                raise self.fail(lineno, f"column {c}: {s!r} is not a number") from None
+            v = parse_float(s)       # plain decimals only: float() also takes 5_6 (= 56)
+            if v is None:
+                raise self.fail(lineno, f"column {c}: {s[:40]!r} is not a number "
+                                        "(plain decimal, at most 40 characters)")
             if not math.isfinite(v):
                 raise self.fail(lineno, f"column {c}: {s} is not finite")
             vals[k] = v
@@ -225,10 +258,9 @@ class _Parser:
         trial = 0
         if "trial" in self.index and cells[self.index["trial"]].strip():
             s = cells[self.index["trial"]].strip()
-            try:
-                trial = int(s)
-            except ValueError:
-                raise self.fail(lineno, f"trial {s!r} is not an integer") from None
+            trial = parse_int(s)
+            if trial is None:
+                raise self.fail(lineno, f"trial {s[:40]!r} is not an integer")
             if trial not in TRIALS:
                 raise self.fail(lineno, f"trial {trial} out of range 1..3")
         target = cells[self.index["target"]].strip() if "target" in self.index else ""
@@ -251,6 +283,8 @@ class _Parser:
                 key, sep, value = line[1:].partition(":")
                 if sep:
                     self.meta[key.strip()] = value.strip()
+                    if key.strip() == "sample_rate_hz":
+                        check_rate(value, f"{self.path}:{lineno}")
                 continue
             if not have_header:
                 self.header(lineno, line)
@@ -274,6 +308,15 @@ class _Parser:
 
 
 def _open(path: str | os.PathLike) -> _Parser:
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError, TypeError):
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):     # say what it is, not "not found"
+        raise RecordingError(f"{path}: is {kind_of(mode)}, not a recording file; give a path "
+                             "to a CSV recording")
     try:
         p = resolve_recording(path)
     except RecordingError:

@@ -28,7 +28,9 @@ def resample(t: np.ndarray, forces: np.ndarray, rate: float) -> tuple[np.ndarray
                          f"got {t.shape} and {forces.shape}")
     if not rate > 0:
         raise InputError(f"resample: rate must be > 0 Hz, got {rate}")
-    n = int(np.floor((t[-1] - t[0]) * rate + 1e-9)) + 1
+    from ..safety.bounded import check_grid
+
+    n = check_grid(float(t[-1] - t[0]), float(rate), "resample", InputError)   # before allocating
     tn = t[0] + np.arange(n) / rate
     fn = np.column_stack([np.interp(tn, t, forces[:, j]) for j in range(forces.shape[1])])
     return tn, fn
@@ -36,10 +38,9 @@ def resample(t: np.ndarray, forces: np.ndarray, rate: float) -> tuple[np.ndarray
 
 def load_forces(path) -> tuple[np.ndarray, np.ndarray]:
     """(t, forces) of a recording by path or shipped bare name (footteleop.recording)."""
-    from ..paths import resolve_recording
     from ..recording import read_recording
 
-    rec = read_recording(resolve_recording(path))
+    rec = read_recording(path)       # resolves bare names; says what a folder or FIFO is
     return np.asarray(rec.t, dtype=np.float64), np.asarray(rec.forces, dtype=np.float64)
 
 
@@ -55,6 +56,11 @@ class ReplaySource(InputSource):
             t, forces = resample(t, forces, float(resample_hz))
         if t.size == 0:
             raise InputError(f"{uri}: recording has no samples; record some first")
+        if not np.all(np.isfinite(t)) or (t.size > 1 and not np.all(np.diff(t) > 0)):
+            raise InputError(f"{uri}: sample times must be finite and strictly increasing")
+        from ..safety.bounded import check_grid
+
+        check_grid(float(t[-1] - t[0]), 1000.0, uri, InputError)    # no 1e12 s time jumps
         self.t, self.forces = t - t[0], forces
         self.duration = float(self.t[-1] + (self.t[1] if t.size > 1 else 0.0))  # one lap, s
         if rate in ("realtime", None):

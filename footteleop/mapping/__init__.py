@@ -44,15 +44,27 @@ def fit_mapping(name: str, calibration, device=None) -> Mapping:
 
 def load_model(path: str | os.PathLike) -> Mapping:
     """Read a model saved by ``Mapping.save``; any fault -> ModelError (one line)."""
-    path = Path(path)
+    from ..safety.bounded import MAX_JSON_DEPTH, MAX_MODEL_BYTES, json_depth_ok, regular_file
+
+    # a FIFO/device/folder is refused before open (it would hang or fail oddly), size bounded
+    path = regular_file(path, "model", ModelError, MAX_MODEL_BYTES)
     try:
-        d = json.loads(path.read_text())
+        text = path.read_text()
     except FileNotFoundError:
         raise ModelError(f"{path}: model file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ModelError(f"{path}: cannot read model file ({exc.__class__.__name__})") from None
+    deep = json_depth_ok(text)
+    if deep is not None:
+        raise ModelError(f"{path}: line {deep}: JSON nested deeper than {MAX_JSON_DEPTH} "
+                         "levels; not a footteleop model")
+    try:
+        d = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ModelError(f"{path}: not JSON (line {exc.lineno}: {exc.msg}); "
+                         "give a model written by 'footteleop calibrate'") from None
+    except (ValueError, RecursionError) as exc:     # e.g. an integer over Python's digit limit
+        raise ModelError(f"{path}: unreadable JSON value ({str(exc)[:80]}); "
                          "give a model written by 'footteleop calibrate'") from None
     if not isinstance(d, dict) or d.get("format") != "footteleop-mapping":
         raise ModelError(f"{path}: not a footteleop mapping model (no format field)")

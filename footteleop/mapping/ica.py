@@ -86,9 +86,18 @@ class ICAMapping(Mapping):
             sign = np.array([intent(c)[j] for c in cal.target[sel]])
             ica = FastICA(n_components=min(int(n_components), 8), random_state=self.seed,
                           whiten="unit-variance", max_iter=self.max_iter, tol=self.tol)
+            if not np.all(np.isfinite(X)) or np.ptp(X, axis=0).max() <= 0:
+                raise ModelError(f"{cal.name}: the calibration forces of T_{dof} have no "
+                                 "variance (constant readings): record the calibration again "
+                                 "with the foot moving")
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", ConvergenceWarning)
-                S = ica.fit_transform(X)
+                try:
+                    S = ica.fit_transform(X)
+                except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
+                    raise ModelError(f"{cal.name}: FastICA cannot fit T_{dof} ({str(exc)[:80]}); "
+                                     "the calibration has no usable variance: record it "
+                                     "again with the foot moving") from None
             for w in caught:
                 if issubclass(w.category, ConvergenceWarning):
                     warns.append(f"T_{dof}: FastICA ({n_components} components) did not "

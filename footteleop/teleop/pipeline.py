@@ -320,7 +320,9 @@ class Pipeline:
         else:
             F = np.asarray(source, dtype=float)
             ts = (np.arange(len(F)) * self.dt) if t is None else np.asarray(t, dtype=float)
-        n_cyc = int(np.floor((ts[-1] - ts[0]) * rate + 1e-9)) + 1
+        from ..safety.bounded import check_grid
+
+        n_cyc = check_grid(float(ts[-1] - ts[0]), rate, "run", ConfigError)   # before allocating
         tk = ts[0] + np.arange(n_cyc) * self.dt
         # index of the sample first seen at cycle k (-1: none new)
         first = np.searchsorted(tk, ts - 1e-12, side="left")
