@@ -150,3 +150,47 @@ def test_cli_refuses_bad_outputs_at_once_with_one_line(tmp_path):
                   "--subject-model", "x.json", opt, str(path)], tmp_path)
         assert r.returncode != 0 and "Traceback" not in r.stderr
         assert msg in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+class DyingSource(ReplaySource):
+    """A replay whose transport dies after ``after`` samples: every read raises."""
+
+    def __init__(self, *a, after=900, **kw):
+        super().__init__(*a, **kw)
+        self.after = after
+
+    def read(self, timeout):
+        if self._k >= self.after:
+            raise OSError(5, "Input/output error")
+        return super().read(timeout)
+
+
+class DeadViewer:
+    def __init__(self):
+        self.calls = 0
+
+    def publish(self, state):
+        self.calls += 1
+        raise ConnectionResetError("viewer gone")
+
+
+def test_dead_input_and_dead_viewer_the_loop_and_report_survive(parts):
+    import footteleop.viewer  # noqa: F401 - imported before the run, as teleop does with a viewer
+
+    dev, scene, model = parts
+    t, F = forces(dev, 2000)
+    src = DyingSource("replay:synthetic", t, F, rate="realtime", after=700)
+    alerts = Alerts()
+    viewer = DeadViewer()
+    loop = LiveLoop(src, Pipeline(model, device=dev, scene=scene, sample_hz=RATE),
+                    LiveConfig(auto_engage=0.05), alert=alerts, viewer=viewer,
+                    input_rate_hz=RATE, device=dev)
+    src.connect()
+    rep = loop.run(3.0)
+    print("\n" + "\n".join(alerts))
+    assert rep["loop"]["ended"] == "duration"
+    assert rep["input_errors"] > 10 and rep["watchdog_trips"] == 1
+    assert not rep["loop"]["engaged_at_end"]
+    assert sum("INPUT ERROR: OSError" in a for a in alerts) >= 1
+    assert viewer.calls == 1 and any(a.startswith("viewer off (ConnectionResetError") for a in alerts)
+    json.dumps(rep, default=str)                            # the report is whole

@@ -323,13 +323,13 @@ class LiveLoop:
                     self.ended = "duration"
                     break
                 deadline = last_step + (1.5 if after_sample else 1.0) * self.period
-                s = src.read(timeout=max(0.0, min(deadline, end) - now))
+                s = live_safety.read(self, src, max(0.0, min(deadline, end) - now))
                 if s is not None:
                     # latest value wins: samples already waiting behind this one (the host fell
                     # behind) are recorded and fed to the watchdog, only the newest is stepped
                     batch = [s]
                     for _ in range(self.config.max_coalesce):
-                        nxt = src.read(timeout=0.0)
+                        nxt = live_safety.read(self, src, 0.0)
                         if nxt is None:
                             break
                         batch.append(nxt)
@@ -571,6 +571,8 @@ class LiveLoop:
                            "failed": getattr(self.recorder, "failed", "")}
                           if self.recorder is not None else None),
             "pipeline_holds": dict(self.pipeline_holds),
+            "input_errors": int(getattr(self, "input_errors", 0)),
+            "engage_refusals": int(getattr(self, "refusals", 0)),
             "pipeline": pr,
         }
 

@@ -1,5 +1,6 @@
 """The live loop's safety supervision beside its control flow (issue 14), called from live.py.
 
+* :func:`read`: a source that raises (a dead input) reads as silence: the watchdog holds.
 * :func:`after_step`: a device restart (input/base.py SequenceTracker) holds the arm; the pipeline holds for ``input_loss`` (every sample refused by the guard
   or the device model for the input timeout, while the wire stream looks fine) or ``monitor``
   (the joint-command monitor tripped): the loop leaves "engaged", says why, once, and waits for
@@ -11,7 +12,28 @@
 
 from __future__ import annotations
 
+import time
+
 from ..errors import RecordingError
+
+
+def read(loop, src, timeout: float):
+    """``src.read(timeout)``, surviving a dead input: an exception from the source (a vanished
+    device, a closed socket, a library error) is counted and said (at most once a second) and
+    reads as no sample, so the watchdog holds the arm and the loop, its report and the operator's
+    keys go on."""
+    try:
+        return src.read(timeout=timeout)
+    except Exception as exc:   # noqa: BLE001 - whatever the transport raises, the loop lives
+        loop.input_errors = getattr(loop, "input_errors", 0) + 1
+        now = time.perf_counter()
+        if now - getattr(loop, "_input_error_said", -1e9) >= 1.0:
+            loop._input_error_said = now
+            loop.alert(f"INPUT ERROR: {type(exc).__name__}: {str(exc)[:120]} "
+                       f"({loop.input_errors} so far); arm held by the watchdog")
+        if timeout > 0:
+            time.sleep(min(timeout, 0.01))
+        return None
 
 
 def after_step(loop, out) -> None:
