@@ -229,3 +229,30 @@ def test_fuzz_ascii_recovers_lines_after_junk_lines(junks, chunk):
     frames, st_ = parse(AsciiParser, data, chunks=chunk)
     assert [f.seq for f in frames] == expected
     assert _finite(frames)
+
+
+# ------------------------------------------------------------------ session id (issue 14)
+def test_session_forms_round_trip_and_first_forms_stay_valid():
+    f = forces(3)
+    f32 = np.array(f, dtype=np.float32).astype(np.float64)
+    for sid in (None, 1, 2**32 - 1):
+        st_ = InputStats()
+        d = encode_datagram(7, 7000, f, sid)
+        assert len(d) == (48 if sid is None else 52)
+        fr = decode_datagram(d, st_)
+        assert (fr.seq, fr.t_us, fr.session) == (7, 7000, sid) and np.array_equal(fr.forces, f32)
+        b = encode_binary(7, 7000, f, session=sid)
+        assert len(b) == (47 if sid is None else 51)
+        (fr,) = BinaryParser(st_).feed(b)
+        assert (fr.seq, fr.t_us, fr.session) == (7, 7000, sid) and np.array_equal(fr.forces, f32)
+        a = encode_ascii(7, 7000, f, session=sid)
+        (fr,) = AsciiParser(st_, sync_on_start=False).feed(a)
+        assert (fr.seq, fr.t_us, fr.session) == (7, 7000, sid)
+        assert st_.rejected == 0
+    # a v2 datagram with a bad CRC is still bad_crc; an underscore in ASCII is garbage
+    st_ = InputStats()
+    d = bytearray(encode_datagram(7, 7000, f, 5))
+    d[14] ^= 1
+    assert decode_datagram(bytes(d), st_) is None and st_.reasons == {"bad_crc": 1}
+    assert AsciiParser(st_, sync_on_start=False).feed(b"1,1000,5_6,5.6,5.6,5.6,5.6,5.6,0,0\n") == []
+    assert st_.reasons["garbage"] == 1

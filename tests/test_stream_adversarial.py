@@ -172,3 +172,26 @@ def test_restart_without_a_session_id_needs_a_silence(parts):
     assert reboot[first - 1000][0] - last > 0.050               # accepted only after 50 ms
     assert reboot[first - 1000 - 1][0] - last <= 0.050
     assert st.restarts == 1 and st.stale == first - 1000 and st.lost == 0
+
+
+def test_emulator_restart_is_recognised_by_its_session_id_or_after_a_silence():
+    """footteleop emulate's simulated reboot over loopback UDP: with a session id the host sees
+    exactly one restart; without one, only after the reboot's silence (> the 50 ms watchdog)."""
+    import time
+
+    from footteleop.input import open_input
+    from footteleop.input.emulator import Emulator
+
+    t = np.arange(600) / 1000.0
+    F = np.full((600, 8), 5.6)
+    for session, gap in ((None, 0.0), (False, 0.12)):
+        with open_input("udp://127.0.0.1:0") as src:
+            em = Emulator(t, F, f"udp://127.0.0.1:{src.address[1]}", rate=1000.0,
+                          session=session, restart_after=0.25, restart_gap=gap).start()
+            end = time.perf_counter() + 3.0
+            while (em.running() or src.read(0.01) is not None) and time.perf_counter() < end:
+                src.read(0.01)
+            em.stop()
+        st = src.stats
+        assert em.restarts == 1 and st.restarts == 1, (session, st.as_dict())
+        assert st.time_jumps == 0 and st.reasons.get("seq_jump", 0) == 0
