@@ -93,3 +93,17 @@ def test_unsafe_ik_config_is_caught_by_the_monitor():
     k = R.index("monitor")
     assert set(R[k:]) == {"monitor"}                  # held until the operator re-engages
     assert np.abs(Q[k:] - Q[k]).max() == 0.0
+
+
+def test_fast_path_agrees_with_the_reference_check(limits):
+    """step() tests on floats first; _check (which also names the joint) is the reference."""
+    rng = np.random.default_rng(3)
+    q0 = np.array([0.0, -0.3, 0.0, -2.1, 0.0, 1.9, 0.785])
+    for _ in range(3000):
+        m = JointMonitor(limits, DT, q0)
+        q = q0 + rng.normal(0, 1.2 * limits.velocity * DT)
+        if rng.random() < 0.1:
+            q[rng.integers(7)] = rng.choice([np.nan, np.inf, 5.0, -5.0])
+        ref = m._check(q.tolist())
+        got = m.step(q.copy())
+        assert (got is None) == (ref is None) and (ref is None or got == ref[0])

@@ -39,7 +39,6 @@ class JointMonitor:
         self._step = (limits.velocity * self.dt * (1.0 + 1e-9)).tolist()
         self._names = list(limits.names)
         q0 = np.array(q0, float)
-        self.q_safe = q0.copy()
         self._safe = q0.tolist()
         self.trips: Counter = Counter()
         self.tripped = False
@@ -67,16 +66,28 @@ class JointMonitor:
             q[:] = self.q_safe
             return "tripped"
         x = q.tolist()
-        why = self._check(x)
-        if why is None:
+        # fast path on floats (7 joints: cheaper than NumPy calls); NaN fails every comparison
+        for v, lo, hi, vs, s in zip(x, self._lo, self._hi, self._step, self._safe):
+            d = v - s
+            if not (lo <= v <= hi and -vs <= d <= vs):
+                break
+        else:
             self._safe = x
-            self.q_safe[:] = q
+            return None
+        why = self._check(x)
+        if why is None:                   # cannot happen: the fast path is the same test
+            self._safe = x
             return None
         self.trips[why[0]] += 1
         self.tripped = True
         self.last = f"safety monitor: {why[1]}; arm held at the last safe command"
         q[:] = self.q_safe
         return why[0]
+
+    @property
+    def q_safe(self) -> np.ndarray:
+        """The last command that passed (rad), a new array."""
+        return np.array(self._safe)
 
     def clear(self) -> None:
         """The operator's word: allow motion again from q_safe."""
