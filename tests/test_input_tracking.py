@@ -59,10 +59,11 @@ def test_device_restart_by_session_id():
 
 
 def test_device_restart_after_a_silence_longer_than_the_watchdog():
-    h = [0.0, 0.001, 0.002, 0.003 + 0.049, 0.003 + 0.051, 0.053]
-    out, st = run([500, 501, 502, 0, 0, 1], t_host=h)
-    assert [s.seq for s in out] == [500, 501, 502, 0, 1]     # the first 0 came within 49 ms
-    assert st.restarts == 1 and st.stale == 1 and st.lost == 0
+    h = [0.0, 0.001, 0.002, 0.003 + 0.049, 0.003 + 0.051, 0.055, 0.056, 0.057]
+    out, st = run([500, 501, 502, 0, 0, 1, 2, 3], t_host=h)
+    # the first 0 came within 49 ms: stale; after the silence 0, 1 are a candidate, 2 confirms
+    assert [s.seq for s in out] == [500, 501, 502, 2, 3]
+    assert st.restarts == 1 and st.stale == 3 and st.lost == 0
 
 
 def test_time_jumps_refused():

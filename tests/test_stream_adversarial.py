@@ -13,6 +13,7 @@ import pytest
 
 from footteleop.device import FootInterface
 from footteleop.input import InputStats, SequenceTracker, decode_datagram, encode_datagram
+from footteleop.input.base import Frame
 from footteleop.mapping import fit_mapping
 from footteleop.robot import load_scene
 from footteleop.teleop import Pipeline
@@ -169,9 +170,23 @@ def test_restart_without_a_session_id_needs_a_silence(parts):
     tr = SequenceTracker(st)
     acc = [tr.accept(decode_datagram(d, st), t) for t, d in stream + reboot]
     first = next(i for i, a in enumerate(acc) if i >= 1000 and a is not None)
-    assert reboot[first - 1000][0] - last > 0.050               # accepted only after 50 ms
-    assert reboot[first - 1000 - 1][0] - last <= 0.050
+    j = next(i for i, (t, _) in enumerate(reboot) if t - last > 0.050)   # first after 50 ms
+    assert first - 1000 == j + 2                # ... and two more of the new sequence (CONFIRM)
     assert st.restarts == 1 and st.stale == first - 1000 and st.lost == 0
+
+
+def test_a_stale_frame_after_a_host_stall_is_not_a_restart():
+    """A host stall (> the watchdog) puts whatever waited in the socket at once: an old frame at
+    the head of the buffer must not re-anchor the sequence while the live stream goes on."""
+    st = InputStats()
+    tr = SequenceTracker(st)
+    seqs = list(range(100))
+    for k in seqs:
+        assert tr.accept(Frame(k, 1000 * k, np.zeros(8)), k * DT) is not None
+    t = 0.099 + 0.2                              # the reader wakes up 200 ms later
+    got = [tr.accept(Frame(s, 1000 * s, np.zeros(8)), t) for s in (3, 100, 4, 101, 5, 102)]
+    assert [g.seq if g else None for g in got] == [None, 100, None, 101, None, 102]
+    assert st.restarts == 0 and st.stale == 3
 
 
 def test_emulator_restart_is_recognised_by_its_session_id_or_after_a_silence():

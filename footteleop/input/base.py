@@ -117,6 +117,9 @@ MAX_TIME_JUMP = 1.0
 #: elapsed host time are implausible ("seq_jump"): not counted as loss, refused.
 GAP_SLACK = 1000
 MAX_RATE_HZ = 20000.0
+#: Without a session id, a restart after a silence needs this many consecutive frames of the
+#: new sequence (the first CONFIRM - 1 are dropped as stale).
+CONFIRM = 3
 
 
 class SequenceTracker:
@@ -131,7 +134,9 @@ class SequenceTracker:
     A device restart is recognised only by an explicit signal, a new ``session`` id in the frame
     (docs/wire-formats.md), or by a silence: no sample accepted for more than
     ``restart_silence`` s (the watchdog has held the arm meanwhile). Then tracking starts afresh
-    on the new frame (``restarts`` += 1 when the sequence went back or the session changed).
+    on the new frame (``restarts`` += 1 when the sequence went back or the session changed);
+    after a silence, only once CONFIRM (3) consecutive frames of the new sequence arrived with
+    no frame of the old one between (the first two are counted stale).
 
     Device time ``t_us`` (u32 microseconds) is unwrapped: forward steps below 2**31 advance the
     clock, so a device that runs past 71.6 min keeps a monotonic ``t_device``. A step backwards
@@ -157,6 +162,7 @@ class SequenceTracker:
         self._t_us = 0                  # unwrapped device microseconds
         self._host_last = -math.inf     # host time of the newest accepted frame
         self._session: int | None = None
+        self._cand: tuple | None = None  # (seq, t_us, session, run length) of a restart candidate
 
     def accept(self, frame: Frame, t_host: float) -> Sample | None:
         st = self.stats
@@ -177,6 +183,20 @@ class SequenceTracker:
                 if (d == 0 or d >= HALF_U32 or dt >= HALF_U32
                         or d - 1 > GAP_SLACK + MAX_RATE_HZ * elapsed
                         or dt * 1e-6 > elapsed + self.max_time_jump):
+                    # not a continuation after a silence: a restart only once CONFIRM frames of
+                    # the new sequence follow one another (+1 each, clock forward) with no frame
+                    # of the old one between (a host stall puts one stale frame at the head of
+                    # the socket buffer, never a run of them alone)
+                    c = self._cand
+                    if (c is not None and (frame.seq - c[0]) % U32 == 1
+                            and (frame.t_us - c[1]) % U32 < HALF_U32 and frame.session == c[2]):
+                        self._cand = (frame.seq, frame.t_us, frame.session, c[3] + 1)
+                    else:
+                        self._cand = (frame.seq, frame.t_us, frame.session, 1)
+                    if self._cand[3] < CONFIRM:
+                        st.stale += 1
+                        st.reject("stale")
+                        return None
                     st.restarts += 1                  # after a silence: re-anchor on this frame
                     self.reset()
         if self._last is not None:
@@ -219,6 +239,7 @@ class SequenceTracker:
             self._t_us = frame.t_us
         if frame.session is not None:
             self._session = frame.session
+        self._cand = None                 # the current sequence goes on: no restart pending
         self._last = frame.seq
         self._t_last = frame.t_us
         self._host_last = t_host
