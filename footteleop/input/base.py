@@ -132,8 +132,8 @@ class SequenceTracker:
     late (reordered) sample; a larger backward step is "stale". All of these are dropped.
 
     A device restart is recognised only by an explicit signal, a new ``session`` id in the frame
-    (docs/wire-formats.md), or by a silence: no sample accepted for more than
-    ``restart_silence`` s (the watchdog has held the arm meanwhile). Then tracking starts afresh
+    (docs/wire-formats.md), or, for a stream without session ids, by a silence: no sample
+    accepted for more than ``restart_silence`` s (the watchdog has held the arm meanwhile). Then tracking starts afresh
     on the new frame (``restarts`` += 1 when the sequence went back or the session changed);
     after a silence, only once CONFIRM (3) consecutive frames of the new sequence arrived with
     no frame of the old one between (the first two are counted stale).
@@ -176,7 +176,9 @@ class SequenceTracker:
                 st.restarts += 1                      # explicit signal: a new boot of the device
                 self._retired.append(self._session)
                 self.reset()
-            elif t_host - self._host_last > self.restart_silence:
+            elif (t_host - self._host_last > self.restart_silence
+                  and (self._session is None or frame.session is None)):
+                # (a stream with a session id restarts only with a new one: never by silence)
                 d = (frame.seq - self._last) % U32
                 dt = (frame.t_us - self._t_last) % U32
                 elapsed = t_host - self._host_last
