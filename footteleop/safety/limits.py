@@ -37,10 +37,17 @@ class JointLimits:
 def panda_urdf() -> Path:
     """The Panda URDF that example-robot-data ships (the arms of the scene)."""
     try:
-        from example_robot_data.robots_loader import PandaLoader
+        from example_robot_data.robots_loader import PandaLoader, getModelPath
     except ImportError as exc:
         raise RobotError(f"example-robot-data missing ({exc}); pip install example-robot-data") from None
-    return Path(PandaLoader().df_path)
+    from os.path import join
+
+    # the path only, as PandaLoader computes it (constructing a loader builds the robot: ~1-8 s)
+    rel = join(PandaLoader.path, PandaLoader.urdf_subpath, PandaLoader.urdf_filename)
+    try:
+        return Path(join(getModelPath(rel), rel))
+    except IOError as exc:
+        raise RobotError(f"example-robot-data: {rel} not found ({exc})") from None
 
 
 def urdf_joint_limits(path, names) -> JointLimits:
