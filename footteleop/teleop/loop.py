@@ -198,7 +198,7 @@ class LiveLoop:
                     # behind) are recorded and fed to the watchdog, only the newest is stepped
                     batch = [s]
                     for _ in range(self.config.max_coalesce):
-                        nxt = src.read(timeout=0.0)
+                        nxt = live_safety.read(self, src, 0.0)
                         if nxt is None:
                             break
                         batch.append(nxt)
@@ -236,12 +236,13 @@ class LiveLoop:
         a coarse blocking read up to ``SPIN`` s before ``until`` and then polling reads, so a
         filler cycle starts on time (a blocking read's wake-up is late by 0.1-1 ms here)."""
         timeout = max(0.0, until - now)
+        read = live_safety.read                  # a source that raises reads as silence
         if not self.config.realtime or timeout <= SPIN:
-            return src.read(timeout=timeout)
-        s = src.read(timeout=timeout - SPIN)
+            return read(self, src, timeout)
+        s = read(self, src, timeout - SPIN)
         perf = time.perf_counter
         while s is None and perf() < until:
-            s = src.read(timeout=0.0)
+            s = read(self, src, 0.0)
         return s
 
     def _t(self, now: float) -> float:
@@ -474,6 +475,8 @@ class LiveLoop:
                            "failed": getattr(self.recorder, "failed", "")}
                           if self.recorder is not None else None),
             "pipeline_holds": dict(self.pipeline_holds),
+            "input_errors": int(getattr(self, "input_errors", 0)),
+            "engage_refusals": int(getattr(self, "refusals", 0)),
             "pipeline": pr,
             "deadlines": self.trace.report(),
             "realtime": self.realtime_granted,
