@@ -13,6 +13,7 @@ from footteleop.bench import latency as L
 from footteleop.bench.goals import latency_goals
 from footteleop.bench.models import bench_arm
 from footteleop.input.pacing import RateLimiter
+from footteleop.bench import table
 from footteleop.bench.stats import summarize
 from footteleop.cli import main
 
@@ -93,9 +94,17 @@ def test_pink_peer_tracks_its_targets():
 
 def test_goals_are_unknown_without_numbers_and_judged_with_them():
     assert all(g["met"] is None for g in latency_goals({}))
-    rows = {"cycle_us": {"median": 30.0, "p99": 200.0}, "floor_us": {"median": 10.0}}
+    rows = {"cycle_us": {"median": 30.0, "p99": 300.0}, "floor_us": {"median": 10.0}}
     g = {x["goal"]: x["met"] for x in latency_goals(rows)}
     assert g["cycle_p99"] is False and g["cycle_p50_floor"] is True and g["udp_p99"] is None
+    rows = {"viewer_scene_cycle_us": {"n": 60_000, "p999": 900.0, "deadline_miss_fraction": 2e-4},
+            "added_delay_ms": {"ours": 10.0, "paper": 40.0}, "onset_ms": {"ours": 25.0},
+            "rest_jitter": {"ours": 1.0, "paper": 2.0}}
+    g = {x["goal"]: x["met"] for x in latency_goals(rows)}
+    assert g["viewer_misses"] is False and g["viewer_p999"] is True and g["onset"] is True
+    assert g["added_delay"] is True and g["added_delay_paper"] is True   # 10 <= 0.3 * 40
+    rows["viewer_scene_cycle_us"]["n"] = 59_999                          # shorter than 60 s
+    assert {x["goal"]: x["met"] for x in latency_goals(rows)}["viewer_misses"] is None
 
 
 def _finite_rows(rows: dict) -> None:
@@ -116,20 +125,37 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
     assert res["machine"]["cores"] >= 1 and res["machine"]["versions"]["pinocchio"]
     rows = res["rows"]
     _finite_rows(rows)
-    for name in ("floor_us", "cycle_us", "cycle_spin_us", "cycle_unpaced_us", "scene_cycle_us", "ik_us",
-                 "peer_pink_us", "hil_udp_us"):
+    for name in ("floor_us", "cycle_us", "cycle_no_rt_us", "cycle_spin_us", "cycle_unpaced_us",
+                 "scene_cycle_us", "viewer_scene_cycle_us", "ik_us", "peer_pink_us", "hil_udp_us"):
         assert rows[name]["n"] > 0, name
+        assert rows[name]["median"] <= rows[name]["p999"] <= rows[name]["max"], name
     # the full cycle contains the floor's work, and the scene contains the foot cycle's
     assert rows["cycle_unpaced_us"]["median"] > rows["floor_us"]["median"]
     assert rows["cycle_us"]["driving_fraction"] > 0.5       # the arm was actually driven
     assert rows["hil_udp_us"]["received"] >= rows["hil_udp_us"]["n"]
-    for key in ("step_delay_ms", "rest_jitter"):
-        assert all(math.isfinite(rows[key][s]) and rows[key][s] >= 0 for s in ("ours", "paper")), key
-    # a 50 Hz step cannot show up at the tip before the step sample, nor after the 3 s hold
-    assert 0 < rows["step_delay_ms"]["ours"] < 3000 and 0 < rows["step_delay_ms"]["paper"] < 3000
+    vs = rows["viewer_scene_cycle_us"]
+    assert 0.0 <= vs["deadline_miss_fraction"] <= 1.0 and vs["viewer"]["published"] > 0
+    assert set(vs["worst_cycle"]["stages_us"]) == {"foot", "left", "right", "viewer"}
+    assert vs["viewer"]["errors"] == 0 and not vs["viewer"]["dead"]
+    for key in ("onset_ms", "added_delay_ms", "rest_jitter"):
+        assert all(math.isfinite(rows[key][s]) for s in ("ours", "paper")), key
+    # a 50 Hz step cannot show up at the tip before the step sample, nor after the 3 s hold;
+    # nothing beats the time-optimal motion by more than a sample period (20 ms)
+    for s in ("ours", "paper"):
+        assert 0 < rows["onset_ms"][s] < 3000 and rows["added_delay_ms"][s] > -20.0
+        assert rows["onset_ms"][s] >= rows["onset_ms"]["optimal"] - 20.0
+    tr = rows["tracking"]
+    for s in ("ours", "paper"):
+        assert set(tr[s]) == {"0.5", "1", "2"}
+        assert all(0.0 < v["gain"] < 1.5 and 0.0 < v["lag_ms"] < 1000.0 for v in tr[s].values())
     assert rows["ik_us"]["rcm_err_max_m"] < 1e-3 and rows["ik_us"]["within_limits"]
-    assert {g["goal"] for g in res["goals"]} >= {"cycle_p99", "udp_p99"}
-    assert all(g["met"] in (True, False) for g in res["goals"])
+    goals = {g["goal"]: g["met"] for g in res["goals"]}
+    assert set(goals) >= {"viewer_misses", "viewer_p999", "onset", "added_delay", "udp_p99"}
+    assert goals["viewer_misses"] is None               # --quick is shorter than the 60 s asked
+    assert all(m in (True, False) for g, m in goals.items() if g != "viewer_misses")
+    text = "\n".join(table.results_markdown(res, {}))
+    assert "(`viewer_scene_cycle_us`)" in text and "(`added_delay_ms`)" in text
+    assert "foot sine 2 Hz" in text
 
 
 def test_cli_accuracy_and_readme(tmp_path, capsys):

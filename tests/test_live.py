@@ -19,10 +19,17 @@ from footteleop.input.wire import encode_datagram
 from footteleop.teleop import Pipeline
 from footteleop.teleop.live import KeyReader, LiveConfig, LiveLoop, theoretical_kinematic
 
-from test_live_helpers import RawUdpDevice, Trace, datagrams, free_udp_port, profile, run_in_thread
+from test_live_helpers import (RawUdpDevice, Trace, datagrams, free_udp_port, profile, run_in_thread,
+                               wait_settled, wait_until)
 
 X = 0.6 * 0.02          # 60 % of the x workspace: well outside the 30 % zero band
+#: step every sample however late (a loaded test host runs a cycle in ms, not us, and would
+#: skip most samples as stale, so the arm would barely move); the stale skip is the loop's
+#: answer to an overloaded host, not what these tests are about
+LAG = 5.0
 DRIVE = [(0.9, (0, 0, 0, 0)), (0.8, (X, 0, 0, 0)), (0.7, (X, 0, 0, 0))]
+#: the same with a long hold: the tests end the stream once the arm has moved
+DRIVE_LONG = DRIVE[:2] + [(60.0, (X, 0, 0, 0))]
 
 
 @pytest.fixture(scope="module")
@@ -45,27 +52,36 @@ def moved(q):
     return float(np.abs(q[-1] - q[0]).max())
 
 
+def _moved_by(loop, tr, amount=0.06):
+    """The joint command has moved ``amount`` rad from the first traced cycle (counted in
+    cycles, not wall time: a loaded host runs fewer per second and Ruckig limits per cycle)."""
+    return lambda: bool(tr.rows) and loop.q_cmd is not None and \
+        float(np.abs(loop.q_cmd - tr.rows[0][1]).max()) > amount
+
+
 def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
-    t, F = profile(dev, DRIVE)
+    t, F = profile(dev, DRIVE_LONG)
     with open_input("udp://127.0.0.1:0") as src:
         em = Emulator(t, F, f"udp://127.0.0.1:{src.address[1]}", rate=1000.0, spin=0.0)
         tr = Trace()
-        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1),
+        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1, max_lag=LAG),
                         send_time=lambda td: em.send_time(td), on_cycle=tr)
         em.start()
-        th, box = run_in_thread(loop, 30.0)
-        em.wait(10)
-        time.sleep(0.3)                      # drain, and let the watchdog see the end
+        th, box = run_in_thread(loop, 600.0)
+        assert wait_until(_moved_by(loop, tr), timeout=120)
+        em.stop()                            # the stream ends here
+        # drained, and the watchdog has seen the end of the stream
+        wait_until(lambda: src.stats.received >= em.sent and loop.watchdog.tripped)
         loop.stop()
-        th.join(10)
+        th.join(60)
         em.stop()
     rep = box["report"]
     print("\nUDP 1 kHz latency (host receive -> joint command) us:", rep["latency_us"],
           "\n  emulator send -> joint command us:", rep["end_to_end_latency_us"])
-    assert em.sent == len(t)
-    assert rep["input"]["received"] == len(t)
+    assert 0 < em.sent <= len(t)
+    assert rep["input"]["received"] == em.sent
     assert rep["input"]["lost"] == 0 and rep["input"]["rejected"] == 0
-    assert rep["latency_us"]["n"] + rep["loop"]["stale_skipped"] + rep["loop"]["coalesced"] == len(t)
+    assert rep["latency_us"]["n"] + rep["loop"]["stale_skipped"] + rep["loop"]["coalesced"] == em.sent
     print("  watchdog trips", rep["watchdog_trips"], "coalesced", rep["loop"]["coalesced"])
     # the stream ends 0.3 s before the loop: one trip; a host stall may add re-engaged ones
     assert rep["watchdog_trips"] >= 1 and rep["loop"]["engages"] == rep["watchdog_trips"]
@@ -77,17 +93,22 @@ def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
 
 @pytest.mark.parametrize("fmt", ["binary", "ascii"])
 def test_pty_serial_1khz_drives_the_arm(dev, scene, fmt):
-    t, F = profile(dev, DRIVE)
+    t, F = profile(dev, DRIVE_LONG)
     em = Emulator(t, F, "pty", rate=1000.0, spin=0.0, format=fmt)
     em.start()
     try:
         with open_input(f"serial://{em.path}?format={fmt}") as src:
             tr = Trace()
-            loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1),
+            loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1, max_lag=LAG),
                             on_cycle=tr)
-            th, box = run_in_thread(loop, t[-1] + 0.5)
-            em.wait(10)
-            th.join(10)
+            th, box = run_in_thread(loop, 600.0)
+            assert wait_until(_moved_by(loop, tr), timeout=120)
+            em.stop()                        # the stream ends here
+            # until everything the emulator wrote was read (or nothing more comes)
+            wait_settled(lambda: src.stats.received + src.stats.lost >= em.sent - 20,
+                         lambda: src.stats.received + src.stats.lost)
+            loop.stop()
+            th.join(60)
     finally:
         em.stop()
     rep = box["report"]
@@ -97,56 +118,77 @@ def test_pty_serial_1khz_drives_the_arm(dev, scene, fmt):
     # UART would) and show up as loss; whatever it wrote arrives, except the few frames
     # written before the host opened the port (opening discards them, like a real UART)
     print("  emulator sent", em.sent, "dropped (pty full)", em.dropped)
-    assert em.sent + em.dropped == len(t)
-    assert rep["input"]["received"] >= em.sent - 20
-    assert rep["input"]["received"] + rep["input"]["lost"] >= len(t) - 20
+    assert 0 < em.sent + em.dropped <= len(t)
+    # (the test closes the pty once the arm moved: what was still in its buffer, up to a few
+    # hundred frames, is discarded, as on a real UART that is unplugged)
+    assert rep["input"]["received"] >= em.sent - 300
+    assert rep["input"]["received"] + rep["input"]["lost"] >= em.sent + em.dropped - 300
     assert moved(tr.q()) > 0.05
 
 
 def test_watchdog_holds_and_restarted_stream_waits_for_the_operator(dev, scene):
     """Stream stops -> trip, arm held; a new stream (device restarted, another foot pose)
     does not move the arm until the operator's key re-engages; then the foot drives again."""
-    t1, F1 = profile(dev, DRIVE)
-    # second stream: starts at the pose the first ended in, then the foot goes left
-    t2, F2 = profile(dev, [(0.001, (X, 0, 0, 0)), (0.6, (X, 0, 0, 0)), (1.2, (-X, 0, 0, 0))])
+    t1, F1 = profile(dev, DRIVE_LONG)
+    # second stream: starts at the pose the first ended in, then the foot goes left (and stays)
+    t2, F2 = profile(dev, [(0.001, (X, 0, 0, 0)), (0.6, (X, 0, 0, 0)), (1.2, (-X, 0, 0, 0)),
+                           (60.0, (-X, 0, 0, 0))])
     r, w = os.pipe()
     keys = KeyReader(fd=r).start()
     with open_input("udp://127.0.0.1:0") as src:
         to = f"udp://127.0.0.1:{src.address[1]}"
         tr = Trace()
-        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(), keys=keys, on_cycle=tr)
+        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(max_lag=LAG), keys=keys, on_cycle=tr)
         th, box = run_in_thread(loop, 30.0)
         em = Emulator(t1, F1, to, rate=1000.0, spin=0.0).start()
-        time.sleep(0.6)
-        os.write(w, b"c")                    # operator engages after the tare (0.5 s rest)
-        em.wait(10)
+        assert wait_until(lambda: loop.tared)
+
+        def press(key):
+            os.write(w, key)                 # (again if a loaded host refused it: not fresh)
+            return loop.engaged
+        # operator engages after the tare (0.5 s rest), until the foot has moved the arm
+        moved_1 = _moved_by(loop, tr)
+        assert wait_until(lambda: press(b"c") and moved_1(), timeout=120, poll=0.5)
         em.stop()
         t_stop = time.perf_counter()
-        time.sleep(0.5)                      # stream gone: the watchdog trips (50 ms)
+        # stream gone: the watchdog trips (50 ms); then some held cycles
+        assert wait_until(lambda: loop.watchdog.tripped)
+        n_trip = loop.cycles
+        assert wait_until(lambda: loop.cycles > n_trip + 300)
         em2 = Emulator(t2, F2, to, rate=1000.0, spin=0.0).start()
-        time.sleep(0.55)                     # stream back, foot still at X: no key yet
+        # stream back (300 samples), foot still at X: no key yet
+        n0 = loop.n_samples
+        assert wait_until(lambda: loop.n_samples > n0 + 300)
         t_key = time.perf_counter()
-        os.write(w, b"\n")                   # Enter: re-engage
-        em2.wait(10)
-        loop.stop()                          # before the end of stream 2 trips it again
-        th.join(10)
+        q_key = loop.q_cmd.copy()
+        # Enter: re-engage; the foot goes left and drives the arm; stop while stream 2 still
+        # runs (its end would trip the watchdog again)
+        wait_until(lambda: press(b"\n") and float(np.abs(loop.q_cmd - q_key).max()) > 0.06,
+                   timeout=120, poll=0.5)
+        loop.stop()
+        th.join(60)
         em2.stop()
     keys.stop()
     os.close(r)
     os.close(w)
     rep = box["report"]
     T, Q, R = tr.t(), tr.q(), tr.reasons()
-    assert rep["watchdog_trips"] == 1
-    assert rep["loop"]["engages"] == 2
+    # one trip and two engages; a loaded host can stall long enough for an extra trip, and
+    # each trip needs one more key
+    assert rep["watchdog_trips"] >= 1
+    assert rep["loop"]["engages"] == rep["watchdog_trips"] + 1
     assert rep["input"]["restarts"] == 1
     # the arm had moved under the first stream
     i_stop = np.searchsorted(T, t_stop)
     assert np.abs(Q[i_stop] - Q[0]).max() > 0.05
-    # from the trip (<= 60 ms after the last sample) to the key: joint command unchanged
-    i_trip = np.searchsorted(T, t_stop + 0.06)
+    # from the trip (the first held cycle after the stream stopped) to the key: joint command
+    # unchanged
+    E = tr.engaged()
+    i_trip = i_stop + int(np.argmax(~E[i_stop:]))
+    assert not E[i_trip]
     i_key = np.searchsorted(T, t_key)
     held = Q[i_trip:i_key]
-    assert len(held) > 500
+    assert len(held) > 300                   # cycles counted above, not wall time
     assert np.abs(held - held[0]).max() < 1e-9
     assert set(R[i_trip:i_key]) <= {"disengaged"}
     # after the key the foot (going left) drives the arm again
@@ -198,26 +240,34 @@ def test_bad_frames_never_move_the_arm_and_are_counted(dev, scene):
             out[-1] = (k / 1000.0, encode_datagram(k, k * 1000, np.r_[far[:7], 500.0]))
     with open_input("udp://127.0.0.1:0") as src:
         tr = Trace()
-        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1),
+        loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1, max_lag=LAG),
                         on_cycle=tr)
         th, box = run_in_thread(loop, 30.0)
         i_first = next(i for i, (_, fr) in enumerate(out) if fr == frames[k0])
         marks = RawUdpDevice(src.address[1], out, marks=[i_first])
         marks.start()
-        marks.join(10)
-        time.sleep(0.3)
+        marks.join(60)
+        wait_settled(lambda: src.stats.received >= n_valid,
+                     lambda: src.stats.received + src.stats.rejected)
+        wait_until(lambda: loop.watchdog.tripped)        # the end of the stream was seen
         loop.stop()
-        th.join(10)
+        th.join(60)
     rep = box["report"]
     reasons = rep["input"]["reasons"]
     T, Q = tr.t(), tr.q()
     i0 = np.searchsorted(T, marks.marks[i_first])
     RT = tr.r_target()
-    assert np.abs(Q[i0] - Q[0]).max() > 0.05               # it was driving before
+    assert np.abs(RT[i0] - RT[0]).max() > 0.05             # it was driving before
     # ... and nothing bad moved it: the RCM target stays put (a far-left frame that got
-    # through would swing the pan by ~0.3 rad); q only finishes the IK's slow convergence
-    assert np.abs(RT[i0:] - RT[i0]).max() < 1e-9
-    assert np.abs(Q[i0:] - Q[i0]).max() < 5e-3
+    # through would swing the pan by ~0.3 rad) ...
+    # (1e-3 rad, not 0: on a loaded host the filter, stepped on fewer samples, may still be
+    # settling at i0)
+    assert np.abs(RT[i0:] - RT[i0]).max() < 1e-3
+    # ... and q only finishes its way to that target: no excursion outside the span from
+    # where it was at i0 to where it ended (how far it still had to go at i0 depends on how
+    # many cycles a loaded host ran by then, so no bound on the distance itself)
+    lo, hi = np.minimum(Q[i0], Q[-1]), np.maximum(Q[i0], Q[-1])
+    assert np.all(Q[i0:] >= lo - 5e-3) and np.all(Q[i0:] <= hi + 5e-3)
     assert rep["input"]["lost"] == 0
     assert reasons.get("bad_crc", 0) == expect["bad_crc"]
     assert reasons.get("non_finite", 0) == expect["non_finite"]

@@ -62,6 +62,9 @@ class Trace:
     def reasons(self):
         return np.array([r[2] for r in self.rows], dtype=object)
 
+    def engaged(self):
+        return np.array([r[3] for r in self.rows], dtype=bool)
+
 
 class RawUdpDevice(threading.Thread):
     """Sends ``frames`` (a list of bytes, or of (t_offset s, bytes)) to 127.0.0.1:port, plain
@@ -98,3 +101,29 @@ def run_in_thread(loop, duration):
                           daemon=True)
     th.start()
     return th, box
+
+
+def wait_until(cond, timeout: float = 60.0, poll: float = 0.005) -> bool:
+    """Wait for a condition (generously: the machine may be loaded) instead of a fixed sleep;
+    returns whether it came true. Never a timed assertion: only the condition is checked."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(poll)
+    return bool(cond())
+
+
+def wait_settled(cond, count, timeout: float = 60.0, idle: float = 1.0) -> bool:
+    """Wait until ``cond()`` or until ``count()`` has not changed for ``idle`` s (nothing more is
+    coming), at most ``timeout`` s. Returns cond()."""
+    deadline = time.monotonic() + timeout
+    last, since = count(), time.monotonic()
+    while time.monotonic() < deadline and not cond():
+        time.sleep(0.01)
+        n = count()
+        if n != last:
+            last, since = n, time.monotonic()
+        elif time.monotonic() - since > idle:
+            break
+    return bool(cond())

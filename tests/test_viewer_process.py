@@ -101,3 +101,35 @@ def test_failing_updates_are_counted_and_reported_once():
         assert vp.errors >= 3
         vp.check()
     assert len(notices) == 1 and "meshcat server gone" in notices[0]
+
+
+def test_the_live_loop_notices_a_stuck_viewer_once_and_keeps_stepping():
+    from footteleop.device import FootInterface
+    from footteleop.input import open_input
+    from footteleop.robot import load_scene
+    from footteleop.teleop import Pipeline
+    from footteleop.teleop.live import LiveConfig, LiveLoop, theoretical_kinematic
+
+    from test_live_helpers import run_in_thread
+
+    dev, scene = FootInterface.default(), load_scene()
+    pipe = Pipeline(theoretical_kinematic(dev), device=dev, scene=scene, sample_hz=50.0)
+    alerts, after = [], []
+    vp = ViewerProcess([(a.name, a.model.nq) for a in scene.arms], viewer_fakes.make, ("stuck",),
+                       rate_hz=60, stall_s=0.3).start()
+    try:
+        with open_input("sim:subject03") as src:
+            loop = LiveLoop(src, pipe, LiveConfig(tare=False, auto_engage=0.05), viewer=vp,
+                            alert=alerts.append, input_rate_hz=50.0,
+                            on_cycle=lambda lp, out, s: after.append(1) if lp.viewer_notices else None)
+            th, box = run_in_thread(loop, 120.0)
+            assert _until(lambda: len(after) > 200, timeout=110)   # cycles after the notice
+            loop.stop()
+            th.join(30)
+    finally:
+        vp.stop(timeout=1.0)
+    rep = box["report"]
+    stalled = [a for a in alerts if "viewer stalled" in a]
+    assert len(stalled) == 1 and rep["viewer"]["notices"] == stalled
+    assert rep["viewer"]["stalls"] == 1 and rep["loop"]["cycles"] > 200
+    assert rep["deadlines"]["cycles"] == rep["loop"]["cycles"]

@@ -1,0 +1,80 @@
+"""Deadline accounting (teleop/deadlines.py) and the realtime setup (teleop/realtime.py), on
+synthetic timestamps and without asserting on any measured time."""
+
+from __future__ import annotations
+
+import gc
+
+import numpy as np
+import pytest
+
+from footteleop.teleop.deadlines import CycleTrace
+from footteleop.teleop.realtime import IdleGC, enter_realtime, leave_realtime
+
+MS = 1_000_000  # ns
+
+
+def _run(trace, cycles):
+    """cycles: [(start_ns, [stage end ns, ...]), ...]"""
+    for start, marks in cycles:
+        trace.start(start)
+        for j, t in enumerate(marks):
+            trace.mark(j, t)
+        trace.end()
+
+
+def test_misses_count_busy_and_start_jitter_and_the_worst_cycle_is_broken_down():
+    tr = CycleTrace(1e-3, ("foot", "hands", "viewer"), n=100, ring=8)
+    cycles = []
+    for k in range(10):
+        s = k * MS
+        cycles.append((s, [s + 200_000, s + 400_000, s + 450_000]))
+    cycles[4] = (4 * MS, [4 * MS + 300_000, 4 * MS + 1_300_000, 4 * MS + 1_400_000])  # busy 1.4 ms
+    cycles[7] = (int(7.2 * MS), [int(7.2 * MS) + 100, int(7.2 * MS) + 200, int(7.2 * MS) + 300])
+    cycles[8] = (int(9.3 * MS), [int(9.3 * MS) + 100, int(9.3 * MS) + 200, int(9.3 * MS) + 300])
+    cycles[9] = (int(10.3 * MS), [int(10.3 * MS) + 100, int(10.3 * MS) + 200, int(10.3 * MS) + 300])
+    _run(tr, cycles)
+    r = tr.report()
+    # cycle 4: busy > period; cycle 8 starts 2.1 ms after cycle 7 (jitter 1.1 ms > period);
+    # cycle 7 starts 1.2 ms after cycle 6 (jitter 0.2 ms, inside)
+    assert (r["busy_misses"], r["jitter_misses"], r["deadline_misses"]) == (1, 1, 2)
+    assert r["deadline_miss_fraction"] == pytest.approx(0.2)
+    w = r["worst_cycle"]
+    assert w["index"] == 4 and w["busy_us"] == pytest.approx(1400.0)
+    assert w["stages_us"] == pytest.approx({"foot": 300.0, "hands": 1000.0, "viewer": 100.0})
+    assert r["cycle_us"]["max"] == pytest.approx(1400.0) and r["cycle_us"]["n"] == 10
+    assert r["cycle_us"]["p50"] <= r["cycle_us"]["p99"] <= r["cycle_us"]["p999"] <= 1400.0
+    rows = tr.last_rows_us()
+    assert rows.shape == (8, 3)                       # the ring keeps the last 8 cycles
+    np.testing.assert_allclose(rows[-1], [0.1, 0.1, 0.1])
+
+
+def test_the_ring_wraps_without_growing():
+    tr = CycleTrace(1e-3, ("a",), n=16, ring=4)
+    _run(tr, [(k * MS, [k * MS + 10_000]) for k in range(100)])
+    assert tr.count == 100 and tr.busy.size == 16 and tr.rows.shape == (4, 2)
+    assert tr.report()["deadline_misses"] == 0
+
+
+def test_enter_realtime_never_fails_and_leave_restores_gc():
+    was = gc.isenabled()
+    rep = enter_realtime()
+    try:
+        assert not gc.isenabled()
+        assert "frozen" in rep["gc"] and "cpu" in rep
+        assert rep["scheduler"].startswith(("SCHED_FIFO", "SCHED_OTHER"))  # granted or why not
+    finally:
+        leave_realtime(rep)
+    assert gc.isenabled() == was and gc.get_freeze_count() == 0
+
+
+def test_idle_gc_collects_only_with_garbage_and_slack():
+    idle = IdleGC(threshold=10, min_slack=1e-3)
+    gc.disable()
+    try:
+        junk = [[i] for i in range(100)]               # noqa: F841 - allocations count
+        assert not idle.collect(0.5e-3)                # no time: nothing runs
+        assert idle.collect(2e-3) and idle.collections == 1
+        assert not idle.collect(2e-3)                  # just collected: nothing waits
+    finally:
+        gc.enable()
