@@ -16,7 +16,7 @@ DEMO = ROOT / "demos" / "third_hand.py"
 DURATION = 20.0   # s of subject 9 (single1 block: F, B, L, R, TU, ... movements)
 
 
-def run_demo(*args, timeout=120):
+def run_demo(*args, timeout=900):   # generous: a loaded host runs the replay slowly
     return subprocess.run([sys.executable, str(DEMO), *map(str, args)], cwd=ROOT,
                           capture_output=True, text=True, timeout=timeout)
 

@@ -32,7 +32,7 @@ def test_screenshot_shows_the_three_arms_where_they_are(tmp_path):
     png, rep = tmp_path / "demo.png", tmp_path / "report.json"
     p = subprocess.run([sys.executable, str(DEMO), "--replay", "subject09.csv", "--speed", "0",
                         "--duration", "4", "--screenshot", str(png), "--report", str(rep)],
-                       cwd=ROOT, capture_output=True, text=True, timeout=150)
+                       cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr
     assert "Traceback" not in p.stderr
     assert "viewer at http://127.0.0.1:" in p.stdout

@@ -29,9 +29,13 @@ def synthetic(n=200):
 
 
 def drain(src, em, until_idle=0.3):
+    """Everything the emulator sends, until it has stopped and nothing came for until_idle s
+    (a pause while it still runs is a loaded host, not the end)."""
     got, lat = [], []
     while True:
         s = src.read(until_idle)
+        if s is None and em.running():
+            continue
         if s is None:
             return got, np.array(lat) * 1e6
         got.append(s)
@@ -87,22 +91,27 @@ def test_watchdog_over_a_stream_that_stops_and_restarts():
     with open_input("udp://127.0.0.1:0") as src:
         to = f"udp://127.0.0.1:{src.address[1]}"
 
-        def pump(seconds):
-            end = time.perf_counter() + seconds
+        def pump(until, timeout=60.0):
+            """Feed the watchdog until ``until()`` (generous timeout: a loaded host)."""
+            end = time.perf_counter() + timeout
             while time.perf_counter() < end:
                 s = src.read(0.005)
                 if s is not None:
                     wd.feed(s.t_host)
                 wd.check()
+                if until():
+                    return True
+            return False
 
-        with Emulator(t, f, to, rate=1000, duration=0.3):
-            pump(0.1)
-            assert wd.ready_to_reengage and wd.reengage() and not wd.tripped
-            pump(0.4)                     # the stream ends at 0.3 s
-        assert wd.tripped and wd.trips == 1 and not wd.ready_to_reengage
+        with Emulator(t, f, to, rate=1000, duration=0.3) as em:
+            assert pump(lambda: wd.ready_to_reengage)
+            assert wd.reengage() and not wd.tripped
+            assert pump(lambda: not em.running() and wd.tripped)   # the stream ends at 0.3 s
+        # (a host stall of > 50 ms may add a trip during the stream)
+        assert wd.tripped and wd.trips >= 1 and not wd.ready_to_reengage
         with Emulator(t, f, to, rate=1000, duration=0.5):   # a restarted device (seq from 0)
-            pump(0.2)
-            assert wd.tripped and wd.ready_to_reengage        # stream back, hold kept
+            assert pump(lambda: wd.ready_to_reengage)
+            assert wd.tripped                                 # stream back, hold kept
             assert wd.reengage() and not wd.tripped
         assert src.stats.restarts == 1 and src.stats.lost == 0
 

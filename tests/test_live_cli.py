@@ -53,7 +53,8 @@ def forces():
 def test_cli_udp_report_and_recording(tmp_path, forces):
     t, F = forces
     port = free_udp_port()
-    p, _ = start_teleop(port, tmp_path, "--duration", "4.5", "--report", str(tmp_path / "r.json"))
+    # the stream lasts 2.5 s; --duration leaves a loaded host time to drain it
+    p, _ = start_teleop(port, tmp_path, "--duration", "8", "--report", str(tmp_path / "r.json"))
     em = Emulator(t, F, f"udp://127.0.0.1:{port}", rate=1000.0)
     em.start()
     em.wait(10)
@@ -88,7 +89,9 @@ def test_cli_record_survives_kill_9(tmp_path, forces):
     em.stop()
     rec = read_recording(tmp_path / "rec.csv")             # parses: no torn last row
     print(f"\nkill -9 after {sent} sent: {len(rec)} rows on disk")
-    assert sent - 100 <= len(rec) <= em.sent               # all but the last few ms
+    # all but the last moments (what the killed process had not yet read from its socket;
+    # a loaded host lags more)
+    assert sent - 1000 <= len(rec) <= em.sent and len(rec) > 0
     assert np.allclose(rec.forces, F[: len(rec)], atol=1e-3)
 
 

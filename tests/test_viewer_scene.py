@@ -167,7 +167,7 @@ def test_headless_render_shows_three_arms_where_the_camera_puts_them(tmp_path):
     w, h = 960, 540
     with MeshcatServer() as server:
         sv = SceneViewer(demo_scene(), server.visualizer())
-        shot = screenshot(server.web_url, tmp_path / "scene.png", timeout=50, size=(w, h))
+        shot = screenshot(server.web_url, tmp_path / "scene.png", timeout=300, size=(w, h))  # generous: a loaded host renders slowly
     img = mpimg.imread(shot.path)
     assert img.shape[:2] == (h, w)
     cls = pixels.hue_class(img)

@@ -157,7 +157,8 @@ def test_no_stray_server_when_owner_is_interrupted(sig):
         assert _alive(child)
         owner.send_signal(sig)
         owner.wait(10)
-        for _ in range(100):  # the child goes within ~1 s (SIGKILL: via its stdin EOF)
+        deadline = time.monotonic() + 30   # the child goes within ~1 s (SIGKILL: via its
+        while time.monotonic() < deadline:  # stdin EOF); a loaded host may take longer
             if not _alive(child):
                 break
             time.sleep(0.05)

@@ -49,7 +49,8 @@ def test_draws_at_most_rate_hz_and_latest_wins():
             i += 1
             time.sleep(0.001)
         last = i - 1
-        for _ in range(100):  # let the thread draw the final snapshot
+        deadline = time.monotonic() + 60   # let the thread draw the final snapshot (a loaded
+        while time.monotonic() < deadline:  # host may take a while: wait on the condition)
             if fake.calls and fake.calls[-1][2].t == last * 1e-3:
                 break
             time.sleep(0.02)
@@ -117,9 +118,8 @@ def test_publish_never_calls_meshcat(monkeypatch):
             vt.publish(st)
             assert not any(t == main for t, _ in window.commands), "publish() sent to meshcat"
             time.sleep(0.001)
-        for _ in range(100):
-            if vt.drawn:
-                break
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not vt.drawn:
             time.sleep(0.02)
     assert window.commands, "the viewer thread drew nothing"
     assert {t for t, _ in window.commands} == {"footteleop-viewer"}

@@ -96,7 +96,7 @@ def main(argv=None) -> int:
         if args.screenshot and not report["interrupted"]:
             from ..viewer import screenshot
 
-            shot = screenshot(server.web_url, args.screenshot, timeout=90)
+            shot = screenshot(server.web_url, args.screenshot, timeout=300)
             report["screenshot"] = {"path": str(shot.path), "seconds": shot.seconds,
                                     "meshes": shot.meshes}
             print(f"{PROG}: screenshot {shot.path} ({shot.meshes} meshes, "
@@ -124,7 +124,7 @@ def main(argv=None) -> int:
             demo.close()
 
 
-def _wait_drawn(vt, t_final: float, timeout: float = 5.0) -> None:
+def _wait_drawn(vt, t_final: float, timeout: float = 30.0) -> None:
     """Until the viewer has drawn the final snapshot (or failed, or ``timeout`` s)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

@@ -12,8 +12,8 @@
 slow, stuck or dead viewer costs frames, never loop time. ``check`` compares the heartbeat
 counter with the last one it saw: a viewer that has not passed its loop for ``stall_s`` s (a
 meshcat server that died makes each update wait for its 5 s socket timeout), or whose process
-has exited, is reported once per episode (``notices``, and ``alert`` if given), and the loop goes
-on. The child lowers its own priority (nice 10, SCHED_OTHER) and may be given ``cpus`` apart from
+has exited, is reported once (``notices``, and ``alert`` if given; later stalls are counted),
+and the loop goes on. The child lowers its own priority (nice 10, SCHED_OTHER) and may be given ``cpus`` apart from
 the loop's.
 """
 
@@ -106,8 +106,8 @@ def _child(shm_name, arms, factory, factory_args, rate_hz, parent_pid, cpus) -> 
                     h[H_DRAWN] += 1
                     info[0] = data[D_T]
                 except Exception as exc:  # noqa: BLE001 - counted, shown, then reconnect
+                    ss.set_message(f"{type(exc).__name__}: {exc}")   # text first, then count
                     h[H_ERRORS] += 1
-                    ss.set_message(f"{type(exc).__name__}: {exc}")
                     _reconnect(viewer)
             nxt += period
             wait = nxt - time.monotonic()
@@ -148,6 +148,7 @@ class ViewerProcess:
         self._beat = -1
         self._t_beat = 0.0
         self._stalled = False
+        self._drawn_at_stall = 0
         self._dead = False
         self._errors_seen = 0
         self.stalls = 0
@@ -217,8 +218,9 @@ class ViewerProcess:
     def check(self, now: float | None = None) -> str | None:
         """Non-blocking health check (call it every few cycles): the new notice, or None.
 
-        Notices (each once per episode): the viewer stalled (no heartbeat for ``stall_s``),
-        recovered, died (process exited), or its updates failed (first error's text).
+        Notices (each once per run): the viewer stalled (no heartbeat for ``stall_s``; later
+        stalls are counted in ``stalls``), recovered (it drew again), died (process exited), or
+        its updates failed (first error's text).
         """
         sh = self.shared
         if sh is None or sh.header is None or self._dead:
@@ -229,19 +231,26 @@ class ViewerProcess:
         beat = int(h[H_BEAT])
         if beat != self._beat:
             self._beat, self._t_beat = beat, now
-            if self._stalled:
+            # an episode ends when the viewer draws again, not when its loop merely passes
+            # (a dead meshcat server: each update times out, reconnects, times out again)
+            if self._stalled and int(h[H_DRAWN]) > self._drawn_at_stall:
                 self._stalled = False
-                msg = "viewer recovered (heartbeat back)"
-        elif not self._stalled and now - self._t_beat > self.stall_s:
+                if self.stalls == 1:                 # later episodes: counted, not re-told
+                    msg = "viewer recovered (drawing again); further stalls are counted"
+        elif now - self._t_beat > self.stall_s and not (self._stalled and self._proc is not None
+                                                        and self._proc.exitcode is None):
             if self._proc is not None and self._proc.exitcode is not None:
                 self._dead = True
                 msg = (f"viewer process died (exit code {self._proc.exitcode}); the loop goes "
                        "on without it")
             else:
                 self._stalled = True
+                self._drawn_at_stall = int(h[H_DRAWN])
                 self.stalls += 1
-                msg = (f"viewer stalled (no heartbeat for {now - self._t_beat:.1f} s"
-                       + (f"; {sh.message()}" if h[H_ERRORS] else "") + "); the loop goes on")
+                if self.stalls == 1:
+                    msg = (f"viewer stalled (no heartbeat for {now - self._t_beat:.1f} s"
+                           + (f"; {sh.message()}" if h[H_ERRORS] else "")
+                           + "); the loop goes on")
         errors = int(h[H_ERRORS])
         if msg is None and errors and not self._errors_seen:
             msg = f"viewer update failed ({sh.message()}); retrying, the loop goes on"
