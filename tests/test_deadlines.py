@@ -78,3 +78,15 @@ def test_idle_gc_collects_only_with_garbage_and_slack():
         assert not idle.collect(2e-3)                  # just collected: nothing waits
     finally:
         gc.enable()
+
+
+def test_profile_worst_cycles_split_the_slowest_cycles_by_stage():
+    from footteleop.bench.profile import worst_cycles
+
+    total = np.array([100, 900, 200, 500]) * 1000
+    sinks = {"ik": [50_000, 100_000, 60_000, 400_000], "modes": [10_000, 700_000, 20_000, 50_000],
+             "signal": [1, 2]}                          # called on fewer cycles: left out
+    w = worst_cycles(total, sinks, k=2)
+    assert [x["cycle"] for x in w] == [1, 3]
+    assert w[0]["stages_us"] == pytest.approx({"ik": 100.0, "modes": 700.0, "pipeline (rest)": 100.0})
+    assert w[1]["total_us"] == pytest.approx(500.0)

@@ -59,7 +59,24 @@ def stage_breakdown(n: int = 20_000, warmup: int = 500) -> dict:
     rest = mean_cycle - sum(v["mean_us"] for v in out.values())
     out["pipeline (rest)"] = {"mean_us": rest, "share": rest / mean_cycle}
     return {"stages": out, "cycle_mean_us": mean_cycle,
-            "cycle_median_us": float(np.median(total) / 1e3), "n": n, "input": label}
+            "cycle_median_us": float(np.median(total) / 1e3), "n": n, "input": label,
+            "worst_cycles": worst_cycles(total, sinks)}
+
+
+def worst_cycles(total_ns: np.ndarray, sinks: dict, k: int = 5) -> list[dict]:
+    """The ``k`` slowest cycles with each stage's share of them (us): a per-cycle trace.
+
+    Every stage runs once per cycle here (a fresh sample every cycle), so call i of a stage
+    belongs to cycle i; a stage with another call count is left out.
+    """
+    n = total_ns.size
+    per = {s: np.asarray(v, float) for s, v in sinks.items() if len(v) == n}
+    out = []
+    for i in np.argsort(total_ns)[::-1][:k]:
+        stages = {s: float(v[i] / 1e3) for s, v in per.items()}
+        stages["pipeline (rest)"] = float(total_ns[i] / 1e3 - sum(stages.values()))
+        out.append({"cycle": int(i), "total_us": float(total_ns[i] / 1e3), "stages_us": stages})
+    return out
 
 
 def pyinstrument_text(n: int = 20_000, warmup: int = 500) -> str:
@@ -89,4 +106,11 @@ def breakdown_lines(b: dict) -> list[str]:
     for name, v in rows:
         med = f", median {v['median_us']:.1f} us/call" if "median_us" in v else ""
         out.append(f"  {name:<16} {v['mean_us']:7.1f} us/cycle  {100 * v['share']:5.1f} %{med}")
+    worst = b.get("worst_cycles") or []
+    if worst:
+        out.append(f"the {len(worst)} slowest cycles (per-cycle trace, us):")
+        for w in worst:
+            top = sorted(w["stages_us"].items(), key=lambda kv: -kv[1])[:3]
+            out.append(f"  cycle {w['cycle']:>6}: {w['total_us']:8.1f} us = "
+                       + ", ".join(f"{s} {v:.1f}" for s, v in top) + ", ...")
     return out
