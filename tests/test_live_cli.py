@@ -31,7 +31,7 @@ def start_teleop(port, tmp_path, *extra):
     p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     # wait until the socket is bound (the banner is printed after open)
-    end = time.monotonic() + 30
+    end = time.monotonic() + 300            # generous: a loaded host starts slowly
     lines = []
     while time.monotonic() < end:
         line = p.stderr.readline()

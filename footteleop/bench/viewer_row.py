@@ -48,7 +48,7 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
                 allowed = []
             cpus = allowed[:-1] if realtime and len(allowed) > 1 else None
             vp = ViewerProcess.for_scene(pipe.scene, server.zmq_url, rate_hz=30.0, cpus=cpus,
-                                         alert=notices.append).start()
+                                         alert=notices.append).start(timeout=600.0)
         trace = CycleTrace(DT, ["foot"] + [h.name for h in arms] + ["viewer"], n=n)
         idle = IdleGC()
         ns, perf = time.perf_counter_ns, time.perf_counter

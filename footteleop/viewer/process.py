@@ -164,7 +164,7 @@ class ViewerProcess:
                    rate_hz, **kw)
 
     # ------------------------------------------------------------------ lifetime
-    def start(self, timeout: float = 120.0) -> "ViewerProcess":
+    def start(self, timeout: float = 300.0) -> "ViewerProcess":
         """Spawn the child and wait until its viewer is built (scene streamed to meshcat)."""
         import multiprocessing as mp
 
