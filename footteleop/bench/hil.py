@@ -59,17 +59,14 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
             raise RuntimeError("the emulator process did not start within 30 s")
         epoch = parent.recv()
         perf = time.perf_counter
-        while got < n + warmup:
-            s = src.read(timeout=0.5)
-            if s is None:
-                break                                       # the emulator stopped (or stalled)
-            o = pipe.step(s.forces, got * DT)
-            t_out = perf()
-            _keep_engaged(pipe, o)
-            if got >= warmup:
-                lat[got - warmup] = t_out - (epoch + s.t_device)
-                wire[got - warmup] = s.t_host - (epoch + s.t_device)
-            got += 1
+        from footteleop.teleop.realtime import enter_realtime, leave_realtime
+
+        rt = enter_realtime()              # as the paced rows: gc frozen, pinned, SCHED_FIFO
+        try:
+            got = _receive(src, pipe, n, warmup, epoch, lat, wire, perf)
+        finally:
+            granted = {k: v for k, v in rt.items() if not k.startswith("_")}
+            leave_realtime(rt)
         sent, slips = parent.recv() if parent.poll(5.0) else (None, None)
         stats = src.stats.as_dict()
     finally:
@@ -85,7 +82,24 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
             "send_to_receive_us": summarize(wire[:timed], scale=1e6).as_dict(),
             "emulator_hz": 1.0 / DT, "sent": sent, "received": stats["received"],
             "lost": stats["lost"], "rejected": stats["rejected"], "emulator_slips": slips,
-            "emulator": "separate process"}
+            "emulator": "separate process", "realtime": granted}
+
+
+def _receive(src, pipe, n, warmup, epoch, lat, wire, perf) -> int:
+    """The receiving loop: block on each datagram, step the pipeline on it, time it."""
+    got = 0
+    while got < n + warmup:
+        s = src.read(timeout=0.5)
+        if s is None:
+            break                                       # the emulator stopped (or stalled)
+        o = pipe.step(s.forces, got * DT)
+        t_out = perf()
+        _keep_engaged(pipe, o)
+        if got >= warmup:
+            lat[got - warmup] = t_out - (epoch + s.t_device)
+            wire[got - warmup] = s.t_host - (epoch + s.t_device)
+        got += 1
+    return got
 
 
 # --------------------------------------------------------------------------- the run
