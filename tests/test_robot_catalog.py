@@ -69,7 +69,8 @@ def test_urdf_path_relative_to_the_scene_with_its_flange(tmp_path):
     shutil.copy(robots_dir() / "iiwa14.urdf", tmp_path / "my_arm.urdf")
     s = load_scene(write_scene(tmp_path, 'urdf = "my_arm.urdf"\nflange_frame = "iiwa_link_ee"\n'
                                          "base_offset = [-0.10, 0.0, -0.25]\n"
-                                         "mount_offset = 0.1\n"))
+                                         "mount_offset = 0.1\n"
+                                         "q_seed = [0.0, 0.28, 0.0, -0.98, 0.0, 1.27, 0.0]\n"))
     a = s.arm("foot")
     assert a.robot == "my_arm" and a.robot_source == str(tmp_path / "my_arm.urdf")
     assert a.model.nq == 7 and a.rcm_error(a.q_home) < 1e-6

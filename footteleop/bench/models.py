@@ -33,5 +33,5 @@ def bench_arm(role: str = "foot") -> BenchArm:
     fid = arm.tool_frame
     return BenchArm(arm.model, arm.model.createData(), np.array(arm.q_home, float), fid,
                     arm.model.frames[fid].name,
-                    f"scene arm {arm.name!r} (Panda, fingers locked, {arm.model.nq} DOF, instrument tip)",
+                    f"scene arm {arm.name!r} ({arm.robot}, {arm.model.nq} DOF, instrument tip)",
                     arm, scene)

@@ -270,6 +270,7 @@ class ThirdHand:
             "subject": rec.subject,
             "synthetic": bool(rec.synthetic),
             "arms": list(self.arms),
+            "robots": {a.name: a.robot for a in self.scene.arms if a.name in self.arms},
             "foot_arm": self.foot.name,
             "samples": int(samples),
             "cycles": int(cycles),
