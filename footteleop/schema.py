@@ -26,6 +26,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+import numpy as np
+
 from .errors import ConfigError
 
 #: values longer than this are cut in messages (a message stays one short line)
@@ -57,6 +59,8 @@ def _bounds_text(lo, hi, lo_open, hi_open) -> str:
 
 def _number(v: Any) -> float:
     """A finite float from an int/float (not bool), else SchemaError."""
+    if isinstance(v, np.generic) and not isinstance(v, np.bool_):
+        v = v.item()                          # NumPy scalars from dicts built in code
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise SchemaError("not a number")
     try:
@@ -354,6 +358,8 @@ def check(doc: Any, schema: Table, where: str, error: type[Exception] = ConfigEr
             else:
                 check(value, spec, where, error, sub)
             continue
+        if isinstance(value, np.ndarray):    # dicts built in code may hold arrays
+            value = value.tolist()
         try:
             spec.check(value)
         except SchemaError as exc:

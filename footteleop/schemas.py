@@ -13,10 +13,6 @@ from .schema import Bool, Either, Mat, Num, Pair, Str, StrList, Table, Vec
 
 # ------------------------------------------------------------------ shared field shapes
 _M = "m"
-_POS = Num(0.0, None, lo_open=True)                    # > 0, unit-less
-_XYZ = Vec(3, Num(-20.0, 20.0, unit=_M))               # a world point, m
-_RPY = Vec(3, Num(-360.0, 360.0, unit="deg"))          # roll, pitch, yaw, deg
-_SIZE = Vec(3, Num(0.0, 20.0, lo_open=True, unit=_M))
 
 
 def _num(lo=None, hi=None, lo_open=False, hi_open=False, unit="", required=False, integer=False):
@@ -99,8 +95,11 @@ SCENE = Table({
 
 
 # ------------------------------------------------------------------ robots/teleop.toml
-def _axis(unit: str, rate_unit: str) -> Table:
-    big = 1e4 if unit == "deg" else 1e4          # deg or mm: generous, finite
+def _axis(unit: str) -> Table:
+    """One [command.axes.<coordinate>] table; ``unit`` "deg" or "mm". Both rate-gain spellings
+    are known keys: the loader checks the one that matches the source DOF (N for x, y; N m for
+    phi, theta)."""
+    big = 1e4                                     # deg or mm: generous, finite
     return Table({
         "source": Str(("x", "y", "phi", "theta"), required=True),
         "invert": Bool(),
@@ -125,8 +124,8 @@ TELEOP = Table({
                           "hold_ms": _num(0.0, 1e4, lo_open=True, unit="ms"),
                           "release_N": _num(0.0, 1e3, lo_open=True, unit="N")}),
         "input": Table({"timeout_ms": _num(0.0, 1e4, lo_open=True, unit="ms")}),
-        "axes": Table({"pan": _axis("deg", "N"), "tilt": _axis("deg", "Nm"),
-                       "insertion": _axis("mm", "N"), "roll": _axis("deg", "Nm")},
+        "axes": Table({"pan": _axis("deg"), "tilt": _axis("deg"),
+                       "insertion": _axis("mm"), "roll": _axis("deg")},
                       required=True),
     }, required=True),
     "pipeline": Table({

@@ -59,7 +59,7 @@ def test_unknown_mapping():
 @pytest.mark.parametrize("content, fault", [
     ("this is not json", "not JSON"),
     ('{"hello": 1}', "not a footteleop mapping"),
-    ('{"format": "footteleop-mapping", "method": "ridge"}', "lacks field"),
+    ('{"format": "footteleop-mapping", "method": "ridge"}', "missing key"),
     ('{"format": "footteleop-mapping", "method": "voodoo"}', "unknown mapping method"),
 ])
 def test_bad_subject_model(tmp_path, content, fault):

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..directions import intent
-from ..schema import Either, Mat, Null, Num, Str, Table, Vec
+from ..schema import Mat, Num, Str, Table, Vec
 from .base import Mapping, _mat, _vec
 from .ica import zscore_sigma
 

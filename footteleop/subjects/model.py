@@ -31,7 +31,7 @@ realisation comes from ``seed``. :func:`simulate` is deterministic for given par
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from scipy.signal import lfilter
