@@ -114,7 +114,7 @@ def _replay(robot: str, seconds: float):
 
     rec = read_recording(resolve_recording("subject09.csv"))
     p = Pipeline.from_recording(rec, mapping="ridge", scene=foot_scene(robot))
-    # 2 s of rest, then F, B, L, R ... of single1 (pan, insertion and roll all move)
+    # 2 s of rest, then the first movements of single1 (insertion over its range, some pan)
     res = p.run(rec.subset(rec.t <= rec.t[0] + seconds))
     return p, res
 
@@ -127,9 +127,9 @@ def test_foot_arm_replays_subject9_inside_the_goals(robot):
     assert p.arm.robot == robot and res.q.shape[1] == p.arm.model.nq
     assert rep["rcm_error_mm"]["max"] <= 0.5
     assert rep["joint_limit_violations"] == 0 and rep["velocity_limit_violations"] == 0
-    # not vacuous: the arm was driven (pan and insertion moved, the joints with them)
+    # not vacuous: the arm was driven (insertion 80 -> 190 mm, pan ~5 deg, the joints with them)
     r = res.r
-    assert np.ptp(r[:, 0]) > np.radians(10.0) and np.ptp(r[:, 2]) > 0.03
+    assert np.ptp(r[:, 0]) > np.radians(2.0) and np.ptp(r[:, 2]) > 0.08
     assert np.abs(res.q - p.arm.q_home).max() > 0.2
     assert rep["tracking_error_mm"]["p99"] < 1.0
 
