@@ -1,8 +1,8 @@
 """Where the arm cannot follow: saturation keeps the operator's mapping (teleop/saturation.py).
 
 A scripted roll move (foot phi from home to 90 % of its half-range, held, back home) on an arm
-whose joint 7 is restricted to +-15 deg about home in the IK, so the roll the command asks for
-(~40 deg) is out of reach. Forces are synthetic: the device model's readings for the scripted
+that cannot roll beyond +-15 deg (the IK clamps its roll target there, as it would at a joint it
+cannot move further), so the roll the command asks for (~40 deg) is out of reach. Forces are synthetic: the device model's readings for the scripted
 foot intent (FootInterface.forces_from_intent), mapped by the kinematic model of subject 9.
 
 The assertions are against the operator's command, not against the saturated reference: the
@@ -24,7 +24,7 @@ from footteleop.robot import load_scene
 from footteleop.teleop import Pipeline
 
 DT = 1e-3
-J7 = math.radians(15.0)
+ROLL_REACH = math.radians(15.0)
 
 
 @pytest.fixture(scope="module")
@@ -35,13 +35,13 @@ def parts():
 
 
 def restricted(parts, saturation=True, windup=False):
-    """A pipeline whose IK keeps joint 7 within +-15 deg of home (the pipeline's own limit
-    check still uses the URDF box)."""
+    """A pipeline whose arm cannot roll beyond +-15 deg: the IK clamps the roll of its target
+    there (the command law's own limit stays at its configured +-100 deg)."""
     dev, scene, model = parts
     p = Pipeline(model, device=dev, scene=scene, sample_hz=1000.0)
     ik = p.ik.ik
-    ik.q_lo[6], ik.q_hi[6] = ik.q_home[6] - J7, ik.q_home[6] + J7
-    ik._Cq = np.stack([ik.q_hi, ik.q_lo, ik.q_home])
+    ik._r_lo = ik._r_lo[:3] + (-ROLL_REACH,)
+    ik._r_hi = ik._r_hi[:3] + (ROLL_REACH,)
     p.saturation.enabled = saturation
     p.windup.enabled = windup
     return p
@@ -110,11 +110,33 @@ def test_reachable_move_is_tracked_against_the_command(parts):
 
 
 def test_backcalculation_shifts_the_mapping(parts):
-    """The old anti-windup pulled rho back: the detector counts it, and after the foot is home
-    the command (and the instrument) are not home: the mapping moved without a clutch."""
+    """The old anti-windup (teleop/windup.py) pulls rho back to the arm: the detector counts
+    it, and after the foot is home the command is not home: the mapping moved without a clutch.
+    (Here the arm's wrist, joints 5-7, is held within +-15 deg of home in the IK, so the IK
+    itself lags, which is what the back-calculation reacts to.)"""
     dev = parts[0]
-    p = restricted(parts, saturation=False, windup=True)
+    p = Pipeline(parts[2], device=dev, scene=parts[1], sample_hz=1000.0)
+    p.saturation.enabled, p.windup.enabled = False, True
+    ik = p.ik.ik
+    for j in (4, 5, 6):
+        ik.q_lo[j], ik.q_hi[j] = ik.q_home[j] - ROLL_REACH, ik.q_home[j] + ROLL_REACH
+    ik._Cq = np.stack([ik.q_hi, ik.q_lo, ik.q_home])
     run = drive(p, roll_forces(dev))
     rep = p.report()
+    assert p.windup.clamps > 0
     assert rep["mapping_shifts"] > 0
     assert math.degrees(abs(run["r_target"][-1, 3] - p.r_home[3])) > 5.0
+
+
+def test_mapping_shift_between_cycles_is_counted(parts):
+    """Anything that moves the law's offset outside Command.step counts, also between cycles."""
+    dev, scene, model = parts
+    p = Pipeline(model, device=dev, scene=scene, sample_hz=1000.0)
+    F = roll_forces(dev)
+    for k in range(300):
+        if p.step(F[k], k * DT).reason == "disengaged":
+            p.engage()
+    assert p.report()["mapping_shifts"] == 0
+    p.command.law.rho[3] += 0.01
+    p.step(F[300], 300 * DT)
+    assert p.report()["mapping_shifts"] == 1

@@ -215,6 +215,13 @@ class Pipeline:
         c0 = time.perf_counter()
         out = self.out
         cmd = self.command
+        law = cmd.law
+        # the operator's mapping (r0, u0, rho) may change only inside Command.step (the law's
+        # own integration and the clutch's latch): a change between two cycles, or after the
+        # command in this one (below), is a mapping shift
+        if self._mstate is not None and (law.r0.tolist(), law.u0.tolist(),
+                                         law.rho.tolist()) != self._mstate:
+            self.mapping_shifts += 1
         fault = ""
         if forces is None:
             co = cmd.step(t)
@@ -234,18 +241,17 @@ class Pipeline:
             else:
                 fault = reason
                 co = cmd.step(t, fault=True)
-        law = cmd.law
         mstate = (law.r0.tolist(), law.u0.tolist(), law.rho.tolist())
         p, v, _ = self.trajectory.step(co.position, co.velocity, co.rate_mode)
         res = self.ik.step(p)
         e_raw, roll_raw, e_s, roll_s = self.tracking.step(self.ik.q, co.position, co.velocity,
                                                           co.rate_mode)
-        sat = self.saturation.step(res, self.ik.q, self.tracking.fk)
+        sat = self.saturation.step(self.ik.q, p, self.tracking.fk)
         self.windup.step(res, self.ik.q, co.u)
-        # the operator's mapping (r0, u0, rho) may change only inside Command.step (the law's
-        # own integration and the clutch's latch): anything after it is a mapping shift
-        if (law.r0.tolist(), law.u0.tolist(), law.rho.tolist()) != mstate:
+        m_end = (law.r0.tolist(), law.u0.tolist(), law.rho.tolist())
+        if m_end != mstate:
             self.mapping_shifts += 1
+        self._mstate = m_end
         lr = self._latch_r
         lr[:] = law.r
         if sat:
@@ -333,6 +339,7 @@ class Pipeline:
         self._cycle = np.zeros(TIMING_RING)
         # e_raw, roll_raw, e_s, roll_s (m, rad), IK roll error (rad), driving, saturated
         self._trk = np.zeros((TIMING_RING, 7))
+        self._mstate = None
         self.mapping_shifts = 0
         self.driving_cycles = 0
         self.saturated_driving = 0

@@ -2,9 +2,10 @@
 
 Where the arm cannot follow the smoothed reference r (Ruckig's output: a joint at its limit, the
 velocity limits, the IK's singularity slow-down), r is held at what the arm achieves instead of
-running ahead of it. After each IK step in which the arm lags (tip error above ``tip_margin`` or
-roll error above ``roll_margin`` at the input q), the achieved coordinates
-r_a = pose_to_rcm(FK(q_new)) give a band per coordinate
+running ahead of it. After each IK step in which the arm lags (the tool pose FK(q_new) is
+further than ``tip_margin`` from the tip of r, or its roll further than ``roll_margin``: measured
+against r itself, not against the IK's target, which the IK may have clamped), the achieved
+coordinates r_a = pose_to_rcm(FK(q_new)) give a band per coordinate
 
     band_j = [r_a,j - m_j, r_a,j + m_j],
     m = (tip / (insertion sin(beta)), tip / insertion, tip, roll),   beta = beta0 + tilt
@@ -35,12 +36,13 @@ from ..paths import robot_file
 
 
 class Saturation:
-    """``step(res, q_new, fk=None) -> bool``: clamp the smoother's state to what the arm reaches.
+    """``step(q_new, r, fk=None) -> bool``: clamp the smoother's state to what the arm reaches.
 
     ik: footteleop.ik.RcmIK. smoother: trajectory.Smoother. tip_margin (m), roll_margin (rad).
     ``saturated`` (4,) bool: coordinates held back this cycle; ``counts`` (4,) cycles per
-    coordinate; ``cycles``: cycles with any. ``fk``: the tool pose at q_new (R (3, 3), t (3,))
-    when the caller has it (saves a forward kinematics).
+    coordinate; ``cycles``: cycles with any. r (4,): the reference the IK was given this cycle.
+    ``fk``: the tool pose at q_new (R (3, 3), t (3,)) when the caller has it (saves a forward
+    kinematics). ``tip_lag`` (m), ``roll_lag`` (rad): this cycle's FK(q_new) vs r.
     """
 
     def __init__(self, ik, smoother, tip_margin: float = 3e-4,
@@ -51,6 +53,7 @@ class Saturation:
         self.data = ik.model.createData()          # its own: the IK's data holds the input q
         self._ins_min = float(ik.params["min_insertion"])
         self.saturated = np.zeros(4, bool)
+        self.tip_lag = self.roll_lag = 0.0
         self.counts = np.zeros(4, np.int64)
         self.cycles = 0
 
@@ -61,12 +64,23 @@ class Saturation:
                    math.radians(float(t.get("roll_margin_deg", 2.0))),
                    bool(t.get("enabled", True)))
 
+    def _fk(self, q):
+        pin.framesForwardKinematics(self.ik.model, self.data, q)
+        M = self.data.oMf[self.ik.frame]
+        return M.rotation, M.translation
+
     def achieved(self, q, fk=None) -> np.ndarray:
         """r (4,) of the tool pose at q (the tip projected on the shaft line)."""
-        if fk is None:
-            pin.framesForwardKinematics(self.ik.model, self.data, q)
-            return self.ik.rcm.from_pose(self.data.oMf[self.ik.frame])
-        return self.ik.rcm.from_pose(fk)
+        return self.ik.rcm.from_pose(self._fk(q) if fk is None else fk)
+
+    def lag(self, fk, r) -> tuple[float, float]:
+        """(tip m, roll rad) of the tool pose ``fk`` = (R, t) behind the coordinates r."""
+        from .tracking import CommandTracking
+
+        R, t = fk
+        tx, ty, tz = t.tolist()
+        Rt, tt = self.ik.rcm.pose_floats(*(float(v) for v in r))
+        return CommandTracking._errors(R.tolist(), tx, ty, tz, Rt, tt)
 
     def band(self, r_a) -> tuple[np.ndarray, np.ndarray]:
         ins = max(float(r_a[2]), self._ins_min)
@@ -75,12 +89,15 @@ class Saturation:
                       self.roll_margin])
         return r_a - m, r_a + m
 
-    def step(self, res, q, fk=None) -> bool:
+    def step(self, q, r, fk=None) -> bool:
         sat = self.saturated
         if sat[0] or sat[1] or sat[2] or sat[3]:
             sat[:] = False
-        if not self.enabled or (res.tip_error <= self.tip_margin
-                                and res.roll_error <= self.roll_margin):
+        if not self.enabled:
+            return False
+        fk = self._fk(q) if fk is None else fk
+        self.tip_lag, self.roll_lag = self.lag(fk, r)
+        if self.tip_lag <= self.tip_margin and self.roll_lag <= self.roll_margin:
             return False
         p, v, a = self.smoother.state
         r_a = self.achieved(q, fk)

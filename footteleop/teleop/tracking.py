@@ -70,11 +70,11 @@ class CommandTracking:
         self.fk = (R, t)
         M = R.tolist()
         tx, ty, tz = t.tolist()
-        Rt, tt = self.ik._target_floats(r_cmd)
+        Rt, tt = self.ik.rcm.pose_floats(*r_cmd.tolist())     # no clamp of any kind
         self.e_raw, self.roll_raw = self._errors(M, tx, ty, tz, Rt, tt)
         if self.shadow is not None:
             p, _, _ = self.shadow.step(r_cmd, w, rate_mode)
-            Rt, tt = self.ik._target_floats(p)
+            Rt, tt = self.ik.rcm.pose_floats(*p.tolist())
             self.e_s, self.roll_s = self._errors(M, tx, ty, tz, Rt, tt)
         return self.e_raw, self.roll_raw, self.e_s, self.roll_s
 
