@@ -129,81 +129,86 @@ def rcm_reachability(quick: bool, figure: bool = True) -> dict:
     return out
 
 
-def tracking(quick: bool) -> dict:
-    """RCM / tip error and limit violations over every subject's replay (default mapping), and
-    the tracking against the operator's command (module docstring)."""
+def subject_tracking(f, quick: bool = False) -> dict:
+    """One subject's replay for :func:`tracking`: per-cycle arrays (driving cycles) and figures."""
     from footteleop.recording import read_recording
     from footteleop.teleop import Pipeline
+
+    rec = read_recording(f)
+    pipe = Pipeline.from_recording(rec)          # model fitted on the whole set 1
+    res = pipe.run(rec.subset(rec.t <= rec.t[0] + QUICK_REPLAY_S) if quick else rec)
+    rep = res.report
+    driving = res.reason == ""
+    bad = driving & ((res.smoothed_error > 1e-3) | (res.smoothed_roll_error > np.radians(2.0)))
+    unreach = _unreachable(pipe, res, bad)
+    big = driving & (res.smoothed_error > 1e-3)
+    arrays = {"rcm": res.rcm_error, "tip": res.tip_error[driving],
+              "raw": res.command_error[driving], "sm": res.smoothed_error[driving],
+              "roll_s": res.smoothed_roll_error[driving], "roll_r": res.command_roll_error[driving],
+              "roll_ik": res.roll_error[driving], "reach_ok": ~unreach[driving]}
+    per = {"cycles": rep["cycles"], "driving_fraction": float(driving.mean()),
+           "rcm_max_m": float(res.rcm_error.max()),
+           "tip_max_m": float(res.tip_error.max()),
+           "joint_limit_violations": rep["joint_limit_violations"],
+           "velocity_limit_violations": rep["velocity_limit_violations"],
+           "faults": rep["faults"],
+           "command_tracking_error_mm": rep["command_tracking_error_mm"],
+           "command_tracking_error_smoothed_mm": rep["command_tracking_error_smoothed_mm"],
+           "roll_error_deg": rep["roll_error_deg"],
+           "saturated_fraction": rep["saturated_fraction"],
+           "driving_cycles": rep["driving_cycles"],
+           "mapping_shifts": rep["mapping_shifts"],
+           "unreachable_cycles": int(unreach[driving].sum()),
+           "mechanisms": rep["mechanisms"],
+           "causes_over_1mm": _causes(pipe, res, big)}
+    return {"subject": rec.subject, "arrays": arrays, "per": per}
+
+
+def combine_tracking(parts: list, quick: bool = False, reach_box: dict | None = None) -> dict:
+    """:func:`tracking`'s result from :func:`subject_tracking` outputs (``reach_box``: a
+    :func:`rcm_reachability` result, default computed here)."""
     from footteleop.teleop.pipeline import TRACKING_DEFINITION, tracking_summary
 
-    rcm, tip = [], []
-    raw, sm, roll_s, roll_r, roll_ik, reach_ok = [], [], [], [], [], []
-    jl = vl = cycles = 0
-    drive_n = sat_n = shifts = 0
+    cat = lambda k: np.concatenate([p["arrays"][k] for p in parts])   # noqa: E731
+    per = {p["subject"]: p["per"] for p in parts}
+    jl = sum(p["joint_limit_violations"] for p in per.values())
+    vl = sum(p["velocity_limit_violations"] for p in per.values())
+    drive_n = sum(p["driving_cycles"] for p in per.values())
+    sat_n = sum(int(round(p["saturated_fraction"] * p["driving_cycles"])) for p in per.values())
+    shifts = sum(p["mapping_shifts"] for p in per.values())
     mech = {}
-    per = {}
-    for f in _cohort(quick):
-        rec = read_recording(f)
-        pipe = Pipeline.from_recording(rec)          # model fitted on the whole set 1
-        res = pipe.run(rec.subset(rec.t <= rec.t[0] + QUICK_REPLAY_S) if quick else rec)
-        rep = res.report
-        driving = res.reason == ""
-        rcm.append(res.rcm_error)
-        tip.append(res.tip_error[driving])
-        jl += rep["joint_limit_violations"]
-        vl += rep["velocity_limit_violations"]
-        cycles += rep["cycles"]
-        bad = driving & ((res.smoothed_error > 1e-3) | (res.smoothed_roll_error > np.radians(2.0)))
-        unreach = _unreachable(pipe, res, bad)
-        for dst, src in ((raw, res.command_error), (sm, res.smoothed_error),
-                         (roll_s, res.smoothed_roll_error), (roll_r, res.command_roll_error),
-                         (roll_ik, res.roll_error)):
-            dst.append(src[driving])
-        reach_ok.append(~unreach[driving])
-        drive_n += rep["driving_cycles"]
-        sat_n += int(round(rep["saturated_fraction"] * rep["driving_cycles"]))
-        shifts += rep["mapping_shifts"]
-        for k, v in rep["mechanisms"].items():
+    for p in per.values():
+        for k, v in p["mechanisms"].items():
             if isinstance(v, dict):
                 d = mech.setdefault(k, {})
                 for kk, vv in v.items():
                     d[kk] = d.get(kk, 0) + vv
             else:
                 mech[k] = mech.get(k, 0) + v
-        big = driving & (res.smoothed_error > 1e-3)
-        per[rec.subject] = {"cycles": rep["cycles"], "driving_fraction": float(driving.mean()),
-                            "rcm_max_m": float(res.rcm_error.max()),
-                            "tip_max_m": float(res.tip_error.max()),
-                            "joint_limit_violations": rep["joint_limit_violations"],
-                            "faults": rep["faults"],
-                            "command_tracking_error_mm": rep["command_tracking_error_mm"],
-                            "command_tracking_error_smoothed_mm":
-                                rep["command_tracking_error_smoothed_mm"],
-                            "roll_error_deg": rep["roll_error_deg"],
-                            "saturated_fraction": rep["saturated_fraction"],
-                            "mapping_shifts": rep["mapping_shifts"],
-                            "unreachable_cycles": int(unreach.sum()),
-                            "mechanisms": rep["mechanisms"],
-                            "causes_over_1mm": _causes(pipe, res, big)}
     # summarize() takes ns and a scale; pass metres with scale 1e3 -> mm
-    to_mm = lambda x: summarize(np.concatenate(x), scale=1e3, unit="mm").as_dict()  # noqa: E731
-    cat = np.concatenate
-    ok = cat(reach_ok)
-    against = tracking_summary(cat(raw), cat(roll_r), cat(sm), cat(roll_s), cat(roll_ik),
-                               drive_n, sat_n, shifts, mech)
-    reachable = tracking_summary(cat(raw)[ok], cat(roll_r)[ok], cat(sm)[ok], cat(roll_s)[ok],
-                                 cat(roll_ik)[ok], drive_n, sat_n, shifts, mech)
+    to_mm = lambda x: summarize(x, scale=1e3, unit="mm").as_dict()  # noqa: E731
+    ok = cat("reach_ok")
+    raw, sm, rs, rr, ri = cat("raw"), cat("sm"), cat("roll_s"), cat("roll_r"), cat("roll_ik")
+    against = tracking_summary(raw, rr, sm, rs, ri, drive_n, sat_n, shifts, mech)
+    reachable = tracking_summary(raw[ok], rr[ok], sm[ok], rs[ok], ri[ok], drive_n, sat_n, shifts,
+                                 mech)
     against["reachable"] = {k: reachable[k] for k in (
         "command_tracking_error_mm", "command_tracking_error_smoothed_mm", "roll_error_deg")}
     against["reachable"]["cycles"] = int(ok.sum())
     against["reachable"]["unreachable_cycles"] = int((~ok).sum())
     against["tracking_definition"] = TRACKING_DEFINITION
-    box = rcm_reachability(quick)
-    return {"rcm_error_mm": to_mm(rcm), "tip_error_mm": to_mm(tip),
+    box = rcm_reachability(quick) if reach_box is None else reach_box
+    return {"rcm_error_mm": to_mm(cat("rcm")), "tip_error_mm": to_mm(cat("tip")),
             "joint_limit_violations": int(jl), "velocity_limit_violations": int(vl),
-            "cycles": int(cycles), "subjects": len(per), "per_subject": per,
-            **against,
+            "cycles": int(sum(p["cycles"] for p in per.values())), "subjects": len(per),
+            "per_subject": per, **against,
             "rcm_reachable_fraction": box["fraction"],
             "rcm_reachability": {k: box[k] for k in box if k != "misses"} | {
                 "misses": box["misses"][:50]},
             "replay": f"first {QUICK_REPLAY_S:g} s of subject01" if quick else "whole recordings"}
+
+
+def tracking(quick: bool) -> dict:
+    """RCM / tip error and limit violations over every subject's replay (default mapping), and
+    the tracking against the operator's command (module docstring)."""
+    return combine_tracking([subject_tracking(f, quick) for f in _cohort(quick)], quick)
