@@ -1,10 +1,10 @@
-"""Tip tracking where the arm cannot follow: back-calculation anti-windup (teleop/windup.py).
+"""Where the arm cannot follow, on a replay: saturation (teleop/saturation.py, the default) and
+the back-calculation it replaced (teleop/windup.py, off; its law-level function is still tested).
 
 The replay is subject01's diagonal block from its start to t = 305 s (synthetic cohort, ~60 s
 of 1 kHz cycles): at 298 s and 301 s the command drives to pan -27..-55 deg, tilt +22 deg,
-roll -100 deg, where joints 5 and 6 sit at their limits (docs/teleop.md). Without the
-back-calculation the reference ran ahead of the arm (tip error 35.6 mm); with it the tip error
-stays below 1 mm.
+roll -100 deg (clipped to +-90 now), where joints 5 and 6 used to sit at their limits
+(docs/teleop.md).
 """
 
 import math
@@ -27,28 +27,37 @@ def episode():
     return rec, p.mapping.model, rec.subset((rec.t >= start) & (rec.t <= WINDOW_END_S))
 
 
-def _replay(episode, enabled):
+def _replay(episode, saturation=True):
     rec, model, sub = episode
     p = Pipeline.from_recording(rec, subject_model=model)
-    p.windup.enabled = enabled
+    p.saturation.enabled = saturation
     return p, p.run(sub)
 
 
-def test_worst_episode_tip_error_below_1mm(episode):
-    p, res = _replay(episode, True)
-    assert res.report["windup_clamps"] > 0
+def test_worst_episode_against_the_operator(episode):
+    """Subject01's worst window with the saturation (the default): judged against the operator's
+    command, not against the saturated reference (whose tip error the saturation bounds). The
+    mapping never moves; the rest is pinned so a change shows (figures of commit "saturation",
+    joint 7 centred at home, [rcm] roll +-90 deg)."""
+    p, res = _replay(episode)
+    rep = res.report
     drv = res.reason == ""
     assert drv.mean() > 0.5            # deadman holds between trials
-    assert res.tip_error[drv].max() < 1e-3
-    assert res.rcm_error.max() < 0.5e-3
-    assert res.report["joint_limit_violations"] == 0
-    assert res.report["velocity_limit_violations"] == 0
-    assert p.windup.clamps > 0          # the episode is one: the back-calculation acted
+    assert rep["mapping_shifts"] == 0
+    assert rep["rcm_error_mm"]["max"] < 0.5
+    assert rep["joint_limit_violations"] == 0 and rep["velocity_limit_violations"] == 0
+    # every cycle accounted for: the shadow equals the pipeline's smoother until a clamp
+    unsat_before = ~np.logical_or.accumulate(res.saturated.any(axis=1))
+    assert np.allclose(res.r_smoothed[unsat_before], res.r[unsat_before], atol=1e-12)
+    assert rep["saturated_fraction"] < 0.01
+    # pinned: the raw command leads by Ruckig's designed lag (tens of mm in fast moves)
+    assert rep["command_tracking_error_mm"]["p99"] > 5.0
+    assert rep["command_tracking_error_smoothed_mm"]["p99"] < 1.0
 
 
-def test_without_backcalculation_the_reference_runs_away(episode):
-    """The window is a real episode: the same replay without the feedback loses the tip."""
-    _, res = _replay(episode, False)
+def test_without_saturation_the_reference_runs_away(episode):
+    """The window is a real episode: without the saturation the IK loses the tip."""
+    _, res = _replay(episode, saturation=False)
     assert res.tip_error.max() > 10e-3
 
 
@@ -100,8 +109,9 @@ def test_band_margins_move_the_tip_by_the_tip_margin(episode):
     assert hi[3] - r_a[3] == pytest.approx(math.radians(10.0))
 
 
-def test_report_counts_no_clamps_where_the_arm_follows():
-    """The report's windup_clamps is 0 on a stretch the arm follows (> 0 in the window above)."""
+def test_report_counts_no_saturation_where_the_arm_follows():
+    """No saturation on a stretch the arm follows (the scripted test in
+    test_tracking_saturation.py shows the count when it does not)."""
     from footteleop.recording import read_recording
     from footteleop.teleop import Pipeline
 
@@ -110,3 +120,5 @@ def test_report_counts_no_clamps_where_the_arm_follows():
     blk = rec.block == "single2"
     res = p.run(rec.forces[blk][:500], t=rec.t[blk][:500])
     assert res.report["windup_clamps"] == 0 and p.report()["windup_clamps"] == 0
+    assert res.report["saturated_fraction"] == 0.0 and not res.saturated.any()
+    assert res.report["mapping_shifts"] == 0
