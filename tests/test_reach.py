@@ -51,7 +51,11 @@ def test_sampler_counts_corners_and_the_shipped_box_is_reachable(ik):
     assert np.all(R >= ik.rcm_limits[:, 0]) and np.all(R <= ik.rcm_limits[:, 1])
     res = reach.reachable_fraction(ik, n=40)
     assert res["n"] == 56 and res["fraction"] == 1.0, res["misses"]
-    # a box beyond what the arm reaches shows misses (roll +-170 at pan +-60)
-    wide = ik.rcm_limits.copy()
-    wide[3] = [-math.radians(170), math.radians(170)]
-    assert reach.reachable_fraction(ik, wide, n=0)["fraction"] < 1.0
+    # an arm whose wrist (joints 5-7) is held near home reaches few corners of the same box
+    lo, hi = ik.q_min.copy(), ik.q_max.copy()
+    try:
+        for j in (4, 5, 6):
+            ik.q_min[j], ik.q_max[j] = ik.q_home[j] - 0.2, ik.q_home[j] + 0.2
+        assert reach.reachable_fraction(ik, n=0)["fraction"] < 0.5
+    finally:
+        ik.q_min[:], ik.q_max[:] = lo, hi
