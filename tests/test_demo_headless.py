@@ -66,6 +66,10 @@ def test_accuracy_and_limits_of_all_three_arms(report):
         assert a["tracking_error_mm"]["p99"] < 1.0, name
         assert a["joint_limit_violations"] == 0, name
     assert r["per_arm"]["foot"]["pipeline"]["joint_limit_violations"] == 0
+    # against the operator's command (the foot arm; docs/demo.md): keys there, mapping kept
+    assert r["mapping_shifts"] == 0
+    assert r["command_tracking_error_mm"]["max"] >= r["command_tracking_error_mm"]["p50"] >= 0.0
+    assert 0.0 <= r["saturated_fraction"] <= 1.0 and "roll_error_deg" in r
     # top level = worst arm
     assert r["rcm_error_mm"]["max"] == max(a["rcm_error_mm"]["max"] for a in r["per_arm"].values())
 
