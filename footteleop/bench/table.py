@@ -138,6 +138,7 @@ def accuracy_lines(result: dict) -> list[str]:
                    f"(velocity-limit: {t['velocity_limit_violations']}); {t['subjects']} subject(s), "
                    f"{t['replay']}; paper: no robot, no figure")
         out += tracking_operator_lines(t)
+    return out
 
 
 def _p3(x: dict, unit: str) -> str:
@@ -168,7 +169,6 @@ def tracking_operator_lines(t: dict) -> list[str]:
         out.append(f"  rcm_reachable_fraction: {100 * t['rcm_reachable_fraction']:.2f} % of {rr.get('n')} "
                    f"samples of the [rcm] box (RCM <= 0.5 mm, tip <= 1 mm, roll <= 2 deg, joints in "
                    f"limits; figure {rr.get('figure', '-')})")
-    return out
     return out
 
 
