@@ -157,7 +157,6 @@ def figure(result: dict, path) -> None:
     m = np.asarray(result["misses"]).reshape(-1, 4)
     fig, ax = plt.subplots(1, 2, figsize=(9, 4))
     for a, (i, j) in zip(ax, ((0, 3), (1, 2))):
-        sc = [1.0 if k == 2 else 180 / math.pi for k in (i, j)]
         sc = [1e3 if k == 2 else 180 / math.pi for k in (i, j)]
         a.scatter(m[:, i] * sc[0], m[:, j] * sc[1], s=6, c="tab:red")
         a.set_xlim(lim[i] * sc[0])
