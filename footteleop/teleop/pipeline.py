@@ -506,6 +506,7 @@ class Pipeline:
                 jl=self.joint_limit_violations - jl0, vl=self.velocity_limit_violations - vl0,
                 faults=self.guard.faults, holds=self.command.clutch.holds,
                 synthetic=self._synthetic(), windup_clamps=self.windup.clamps,
+                clearance=self.clearance_report(),
                 tracking=self._tracking_report(res.command_error, res.command_roll_error,
                                                res.smoothed_error, res.smoothed_roll_error,
                                                res.roll_error, res.reason == "")) | self.holds.report()
