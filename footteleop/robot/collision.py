@@ -72,10 +72,10 @@ class ArmBodies:
         self._L = np.vstack([np.array([c.a for c in self.caps]), np.array([c.b for c in self.caps])])
         self._Lh = np.hstack([self._L, np.ones((2 * K, 1))])            # (2K, 4) homogeneous
         self.data = arm.model.createData()
-        self.A = np.zeros((K, 3))
-        self.B = np.zeros((K, 3))
-        self.VA = np.zeros((K, 3))
-        self.VB = np.zeros((K, 3))
+        self._P = np.zeros((2 * K, 3))     # endpoints a of every capsule, then every b
+        self._V = np.zeros((2 * K, 3))     # their velocities
+        self.A, self.B = self._P[:K], self._P[K:]
+        self.VA, self.VB = self._V[:K], self._V[K:]
         self.t: float | None = None
         self.moved = 0.0        # m: cumulative bound on how far any axis point has moved
         self.update(arm.q_home)
@@ -83,11 +83,15 @@ class ArmBodies:
         self.VA[:] = 0.0
         self.VB[:] = 0.0
 
-    def endpoints(self, data) -> tuple[np.ndarray, np.ndarray]:
-        """World endpoints (A, B) from ``data`` after forward kinematics (new arrays)."""
+    def points(self, data) -> np.ndarray:
+        """World endpoints (2K, 3) from ``data`` after forward kinematics: every a, then every b."""
         oMi = data.oMi
         H = np.array([oMi[j].homogeneous for j in self.joints])          # (J, 4, 4)
-        P = np.einsum("kab,kb->ka", H[self._jidx, :3], self._Lh)
+        return np.einsum("kab,kb->ka", H[self._jidx, :3], self._Lh)
+
+    def endpoints(self, data) -> tuple[np.ndarray, np.ndarray]:
+        """World endpoints (A, B), each (K, 3), from ``data`` after forward kinematics."""
+        P = self.points(data)
         K = len(self.caps)
         return P[:K], P[K:]
 
@@ -95,20 +99,19 @@ class ArmBodies:
         """Move the arm to q (rad): forward kinematics on the arm's own data; with ``t`` (s) the
         endpoint velocities are the finite difference to the previous update."""
         pin.forwardKinematics(self.arm.model, self.data, np.asarray(q, float))
-        A, B = self.endpoints(self.data)
+        P = self.points(self.data)
+        D = P - self._P
         if t is not None and self.t is not None and t > self.t:
-            h = 1.0 / (t - self.t)
-            np.multiply(A - self.A, h, out=self.VA)
-            np.multiply(B - self.B, h, out=self.VB)
+            np.multiply(D, 1.0 / (t - self.t), out=self._V)
         # rigid motion is affine along each segment: its axis points move at most as far as
         # the farther of its two ends
-        self.moved += float(max(np.sqrt(((A - self.A) ** 2).sum(axis=1)).max(),
-                                np.sqrt(((B - self.B) ** 2).sum(axis=1)).max()))
-        self.A[:], self.B[:] = A, B
+        self.moved += float(np.sqrt((D * D).sum(axis=1).max()))
+        self._P[:] = P
         self.t = t
         # as lists for the float distance code (one conversion per update, not per pair)
-        self.Al, self.Bl = self.A.tolist(), self.B.tolist()
-        self.VAl, self.VBl = self.VA.tolist(), self.VB.tolist()
+        K = len(self.caps)
+        Pl, Vl = P.tolist(), self._V.tolist()
+        self.Al, self.Bl, self.VAl, self.VBl = Pl[:K], Pl[K:], Vl[:K], Vl[K:]
 
 
 class Box(NamedTuple):
