@@ -47,6 +47,8 @@ so the user can back out. Limits, in this order, every cycle:
      |dq1_i + s dqr_i| <= v_max_i dt; only if dq1 alone is too fast is it scaled by one common
      factor (direction kept, so the RCM stays satisfied to first order) and s = 0;
   3. a final clip to the box guarantees both limits (ruckig community has no position limits).
+  4. ``limit`` (optional, footteleop.ik.collision): inequality rows on the final step, e.g.
+     collision avoidance; dq is projected onto them keeping the RCM rows (within the box).
 Reported errors are those of the input q against this cycle's target (m, rad for roll): they
 include one cycle of target motion.
 """
