@@ -41,7 +41,6 @@ Units: d, d_i, d_s m; xi m/s; dt s; dq rad.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
