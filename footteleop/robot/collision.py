@@ -17,10 +17,10 @@ modelled). Not modelled: the patient's organs (the box is the abdomen's outline)
 staff.
 
 Distance of a pair: the closed forms of footteleop.robot.distance (m, negative = overlap).
-A broad phase first bounds each capsule by the sphere through its centre c = (a + b) / 2 with
-radius |b - a| / 2 + r: the sphere distance (sphere-sphere, sphere-box) is a lower bound of the
-capsule distance, and exact distances are computed only for pairs whose bound is below a
-threshold (the IK's influence distance, or the best exact distance so far for the minimum).
+Which pairs are computed in a cycle: ``PairSet`` (temporal coherence). Each pair keeps its last
+exact distance and each arm a cumulative bound on how far its capsule axes have moved; a pair is
+recomputed only when that lower bound falls below the caller's threshold (the IK's influence
+distance, or the smallest distance so far for the report's exact minimum).
 """
 
 from __future__ import annotations
