@@ -136,6 +136,9 @@ def test_cli_accuracy_and_readme(tmp_path, capsys):
     a, l, md = tmp_path / "a.json", tmp_path / "l.json", tmp_path / "r.md"
     assert main(["bench", "accuracy", "--quick", "--json", str(a)]) == 0
     acc = json.loads(a.read_text())
+    # calibration scales (live) first, the paper's per-block min-max beside them
+    assert acc["direction"]["normalise"] == "calibration"
+    assert set(acc["direction"]["methods_block"]) == set(acc["direction"]["methods"])
     for method, sets in acc["direction"]["methods"].items():
         for s, v in sets.items():
             assert 0.0 <= v["mean"] <= 100.0, (method, s)

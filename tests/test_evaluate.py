@@ -36,3 +36,28 @@ def test_evaluate_one_method_and_bad_file(tmp_path, capsys):
     assert main(["evaluate", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "bad.csv:1" in err and err.count("\n") == 1
+
+
+def test_reproduce_json_shape_and_both_normalisations(tmp_path, capsys):
+    """``reproduce --normalise block --json``: today's shape ({"default", "methods": {name:
+    {"setN": {"mean", "sd", "per_subject"}}}}), set1_loto beside set1, the other normalisation
+    under "other"; the printout gives calibration scales first."""
+    import shutil
+
+    from footteleop.paths import SUBJECTS_DIR
+
+    d = tmp_path / "cohort"
+    d.mkdir()
+    shutil.copy(SUBJECTS_DIR / "subject05.csv", d)
+    out = tmp_path / "t.json"
+    assert main(["reproduce", "--dir", str(d), "--normalise", "block", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["default"] == DEFAULT_MAPPING and doc["normalise"] == "block"
+    assert set(doc["methods"]) == set(MAPPINGS) and doc["other"]["normalise"] == "calibration"
+    for m, r in doc["methods"].items():
+        assert {"set1", "set1_loto", "set2", "set3"} <= set(r)
+        for v in r.values():
+            assert set(v) == {"mean", "sd", "per_subject"} and list(v["per_subject"]) == ["subject05"]
+    text = capsys.readouterr().out
+    assert text.index("calibration scales") < text.index("per-block min-max")
+    assert "set 1 (training)" in text and "set 1 (LOTO)" in text

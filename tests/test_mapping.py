@@ -110,7 +110,10 @@ def test_save_load_round_trip_identical(coupled, tmp_path):
         path = m.save(tmp_path / f"{name}.json")
         back = load_model(path)
         assert back.name == name
-        np.testing.assert_array_equal(back.transform(F), m.transform(F))
+        if name == "combo":     # hstack'ed feature blocks: BLAS summation order may differ
+            np.testing.assert_allclose(back.transform(F), m.transform(F), rtol=0, atol=1e-12)
+        else:
+            np.testing.assert_array_equal(back.transform(F), m.transform(F))
         np.testing.assert_array_equal(back.zero_band, m.zero_band)
         d = json.loads(path.read_text())
         assert d["libraries"]["scikit-learn"] and d["method"] == name
