@@ -9,6 +9,7 @@ the boundary, so this mapping never goes past +-1 (plus noise).
 
 from __future__ import annotations
 
+import hashlib
 import weakref
 
 import numpy as np
@@ -17,11 +18,12 @@ from ..errors import KinematicsError
 from .base import Mapping
 
 
-#: per device: raw row bytes -> pose (4,). The fits' cross-validation and the leave-one-trial-out
-#: evaluation ask for the poses of the same filtered rows again and again; a row's pose does not
-#: depend on the other rows of the batch (up to the solvers' ~1e-12 m agreement).
+#: per device: a batch's bytes -> its poses (n, 4). The fits' cross-validation and the evaluation
+#: ask for the poses of the same filtered blocks again and again (every method of a subject,
+#: both normalisations). Whole batches, not rows: a vectorised Gauss-Newton row depends on the
+#: batch at the 1e-16 level, and a cached result must be the one computed now, to the bit.
 _POSES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_POSES_MAX = 400_000
+_POSES_MAX = 64
 
 
 def pose_from_forces(device, F: np.ndarray) -> np.ndarray:
@@ -29,20 +31,18 @@ def pose_from_forces(device, F: np.ndarray) -> np.ndarray:
     the lengths (closure residual over tolerance, which happens with filtered readings at a
     bottomed spring: the average of a contact force and a free reading gives lengths no rigid
     pose meets), the Gauss-Newton least-squares pose of the same lengths (eq. 4) instead.
-    Rows seen before (same device, same bytes) come from a cache."""
+    A batch seen before (same device, same bytes) comes from a small cache."""
     F = np.ascontiguousarray(np.atleast_2d(np.asarray(F, float)))
     try:
         cache = _POSES.setdefault(device, {})
     except TypeError:                       # a device that cannot be weakly referenced
         return _poses(device, F)
-    keys = [r.tobytes() for r in F]
-    miss = [i for i, k in enumerate(keys) if k not in cache]
-    if miss:
-        if len(cache) + len(miss) > _POSES_MAX:
-            cache.clear()
-        for i, p in zip(miss, _poses(device, F[miss])):
-            cache[keys[i]] = p
-    return np.array([cache[k] for k in keys]).reshape(len(F), 4)
+    key = (F.shape, hashlib.sha1(F.tobytes()).digest())
+    if key not in cache:
+        if len(cache) >= _POSES_MAX:
+            cache.pop(next(iter(cache)))
+        cache[key] = _poses(device, F)
+    return cache[key].copy()
 
 
 def _poses(device, F: np.ndarray) -> np.ndarray:
