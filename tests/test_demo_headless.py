@@ -38,7 +38,9 @@ def test_report_has_the_documented_fields(report):
         assert key in r, key
     assert sorted(r["arms"]) == ["foot", "left", "right"]
     assert set(r["per_arm"]) == {"foot", "left", "right"}
-    assert r["mapping"] == "ridge"                      # the default mapping
+    from footteleop.mapping import DEFAULT_MAPPING
+
+    assert r["mapping"] == DEFAULT_MAPPING              # the default mapping
     assert r["synthetic"] is True                       # the shipped cohort is synthetic
     assert r["subject"] == "subject09"
     assert r["subject_model"] == "fitted on single1"
