@@ -166,6 +166,9 @@ def test_cli_accuracy_and_readme(tmp_path, capsys):
     acc = json.loads(a.read_text())
     if any(v["n_subjects"] < 2 for sets in acc["direction"]["methods"].values() for v in sets.values()):
         assert "(n=1)" in out
+    # calibration scales (live) first, the paper's per-block min-max beside them
+    assert acc["direction"]["normalise"] == "calibration"
+    assert set(acc["direction"]["methods_block"]) == set(acc["direction"]["methods"])
     for method, sets in acc["direction"]["methods"].items():
         for s, v in sets.items():
             assert 0.0 <= v["mean"] <= 100.0, (method, s)
