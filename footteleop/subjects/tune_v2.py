@@ -23,20 +23,28 @@ TARGETS = {"set1": (0.68, 0.16), "set2": (0.63, 0.19), "set3": (0.57, 0.13)}
 TOLERANCE = 0.05
 
 
-def kinematic_scores(recs, device=None, normalise: str = "calibration") -> dict:
-    """{set: [accuracy per subject]} of the kinematic method (fit on set 1)."""
+def kinematic_table(recs, device=None, normalise=("calibration", "block")) -> dict:
+    """{normalise: {set: [accuracy per subject]}} of the kinematic method (fit on set 1) on the
+    nominal device (the decoders never see a subject's unit)."""
     from ..device import FootInterface
     from ..mapping import KinematicMapping
     from ..mapping.evaluation import evaluate_models, split_blocks
 
     device = device or FootInterface.default()
-    acc = {s: [] for s in TARGETS}
+    acc = {n: {s: [] for s in TARGETS} for n in normalise}
     for rec in recs:
         model = KinematicMapping().fit(rec, device)
-        res = evaluate_models({"kinematic": model}, split_blocks(rec, device), normalise)["kinematic"]
-        for s in acc:
-            acc[s].append(res[s])
+        blocks = split_blocks(rec, device)
+        for n in normalise:
+            res = evaluate_models({"kinematic": model}, blocks, n)["kinematic"]
+            for s in TARGETS:
+                acc[n][s].append(res[s])
     return acc
+
+
+def kinematic_scores(recs, device=None, normalise: str = "calibration") -> dict:
+    """{set: [accuracy per subject]} of the kinematic method (fit on set 1)."""
+    return kinematic_table(recs, device, (normalise,))[normalise]
 
 
 def summary(acc: dict) -> dict:
@@ -58,8 +66,9 @@ def _parse(pop: PopulationV2, argv: list[str]) -> PopulationV2:
 def main(argv: list[str]) -> int:
     pop = _parse(COHORT_V2_POPULATION, argv)
     recs = [simulate_v2(p) for p in cohort_params_v2(pop)]
+    table = kinematic_table(recs)
     for norm in ("calibration", "block"):
-        acc = kinematic_scores(recs, normalise=norm)
+        acc = table[norm]
         r = summary(acc)
         for s, (m, sd) in r["accuracy"].items():
             t = TARGETS[s]

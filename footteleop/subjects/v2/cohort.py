@@ -38,7 +38,7 @@ class PopulationV2:
     ankle_ratio: float = 0.039
     segment_cv: float = 0.03                      # individual segment proportions
     foot_cv: float = 0.04
-    foot_angle_deg: tuple = (8.0, 5.0)            # toe-out on the pedal, mean, sd
+    foot_angle_deg: tuple = (7.3, 4.4)            # toe-out on the pedal, mean, sd
     thigh_foot_deg: tuple = (10.0, 6.0)
     tc_frontal_deg: tuple = (7.3, 3.7)            # Inman: 82.7 +- 3.7 deg from the tibial axis
     tc_transverse_deg: tuple = (6.0, 4.0)
@@ -56,14 +56,15 @@ class PopulationV2:
     phi_st: tuple = (0.1, 0.5)
     phi_hip: tuple = (0.0, 0.08)
     theta_st: tuple = (0.1, 0.1)                  # mean, sd
-    skill: tuple = (0.4, 0.95)                    # per-subject correction fraction, uniform
+    skill: tuple = (-0.5, 0.7)                    # per-subject correction fraction, uniform (clipped at 0)
     comp_sd: float = 0.15                         # per DOF pair around the subject's skill
     comp_lag: tuple = (0.05, 0.2)
     reach_sd: float = 0.08
     iso_prob: float = 0.35
     iso_reach: tuple = (1.1, 1.5)
     diag_effort: tuple = (0.8, 1.0)
-    diag_balance_sd: float = 0.4
+    diag_balance_sd: float = 0.8
+    diag_balance_spread: tuple = (0.3, 1.7)       # per-subject scale of the balance sd
     # protocol timing and noise (as v1)
     t_out: tuple = (0.6, 1.1)
     t_back: tuple = (0.6, 1.0)
@@ -71,19 +72,23 @@ class PopulationV2:
     motor_noise: tuple = (0.02, 0.05)
     tremor_amp: tuple = (0.003, 0.01)
     tremor_hz: tuple = (8.0, 12.0)
-    session_shift_sd: float = 0.1
+    session_shift_sd: float = 0.25
+    session_reach_sd: float = 0.15
+    session_drop: tuple = (0.0, 0.5)              # loss of correction after each break, uniform
+    replace_angle_deg: float = 5.0                # the foot is put back after a break
+    replace_heel_m: float = 0.015
+    replace_lateral_m: float = 0.005
     # unit tolerances (manufacturer-like)
     spring_rate_sd: float = 0.04                  # relative, clipped at +-10 %
-    pretension_sd_n: float = 0.1
     hinge_sd_m: float = 1.5e-4
     torsion_rate_sd: float = 0.04
     lever_sd_m: float = 5e-4
     cell_gain_sd: float = 0.01
-    cell_offset_sd_n: float = 0.2
-    pitch_cell_rest_n: tuple = (0.1, 0.3)
+    cell_offset_sd_n: float = 0.02                # residual after the zeroing at assembly
+    pitch_cell_rest_n: tuple = (0.05, 0.15)
     crosstalk_sd: float = 0.01                    # between the six spring cells
     crosstalk_pitch_sd: float = 0.002             # to and from the pitch cells 7, 8
-    guide_friction_n: tuple = (0.05, 0.25)
+    guide_friction_n: tuple = (0.02, 0.12)
     pitch_friction_nm: tuple = (0.005, 0.03)
     noise_n: float = 0.02
     drift_n: float = 0.005
@@ -106,7 +111,6 @@ def draw_unit(rng: np.random.Generator, pop: PopulationV2) -> UnitParams:
     X[:, 6:] *= pop.crosstalk_pitch_sd / pop.crosstalk_sd
     return UnitParams(
         dk=np.clip(pop.spring_rate_sd * n(6), -0.1, 0.1).tolist(),
-        df0=(pop.pretension_sd_n * n(6)).tolist(),
         d_base=(np.clip(pop.hinge_sd_m * n((6, 2)), -5e-4, 5e-4)).tolist(),
         d_mobile=(np.clip(pop.hinge_sd_m * n((6, 2)), -5e-4, 5e-4)).tolist(),
         dk_pitch=np.clip(pop.torsion_rate_sd * n(2), -0.1, 0.1).tolist(),
@@ -162,7 +166,8 @@ def draw_params_v2(seed: int, pop: PopulationV2 | None = None, subject: str | No
         comp_lag=u(pop.comp_lag),
         reach=reach.tolist(),
         diag_effort=u(pop.diag_effort),
-        diag_balance=(pop.diag_balance_sd * n(12)).tolist(),
+        diag_balance=(pop.diag_balance_sd * u(pop.diag_balance_spread) * n(12)).tolist(),
+        session_drop=u(pop.session_drop),
     )
     unit = draw_unit(rng, pop)
     return SubjectParamsV2(
@@ -177,6 +182,10 @@ def draw_params_v2(seed: int, pop: PopulationV2 | None = None, subject: str | No
         t_back=u(pop.t_back),
         rest=u(pop.rest),
         session_shift_sd=pop.session_shift_sd,
+        session_reach_sd=pop.session_reach_sd,
+        replace_angle_sd=pop.replace_angle_deg * DEG,
+        replace_heel_sd=pop.replace_heel_m,
+        replace_lateral_sd=pop.replace_lateral_m,
         motor_noise=u(pop.motor_noise),
         tremor_amp=u(pop.tremor_amp),
         tremor_hz=u(pop.tremor_hz),

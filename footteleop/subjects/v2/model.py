@@ -5,8 +5,11 @@ break, single2, break, diagonal; hold ~1 s at the boundary, return home, no visu
 
 1. each movement's joint motion at the hold (``motor.element_plans``): primary synergy a s_e and
    the correction a c_e, redrawn per trial: gain (1 + N(0, trial_gain_sd)), correction
-   fractions + N(0, trial_comp_sd); after each break the habits shift (``session_shift_sd`` on
-   the correction fractions, the foot is put back with a new home posture);
+   fractions + N(0, trial_comp_sd); after each break (the foot lifted off the pedal) the habits
+   shift (the correction fractions lose ``habits.session_drop`` of their value and move by
+   N(0, ``session_shift_sd``), ``session_reach_sd`` log-sd on the
+   reach) and the foot is put back differently (foot angle, heel placement and lateral offset
+   + N(0, ``replace_*_sd``): the anatomy's coupling changes with it);
 2. timing: minimum-jerk out (t_out), hold, back (t_back), 10 % duration jitter; the correction
    lags by ``comp_lag``; q(t) = sum over movements;
 3. motor noise in joint space: 2 Hz low-passed Gaussian of sd ``motor_noise`` |q(t)| per joint
@@ -61,6 +64,10 @@ class SubjectParamsV2:
     trial_share_sd: float = 0.05
     diag_balance_trial_sd: float = 0.1
     session_shift_sd: float = 0.1
+    session_reach_sd: float = 0.0     # log-sd of the reach after a break
+    replace_angle_sd: float = 0.0     # rad: the foot is put back after a break
+    replace_heel_sd: float = 0.0      # m
+    replace_lateral_sd: float = 0.0   # m
     motor_noise: float = 0.03
     motor_noise_hz: float = 2.0
     tremor_amp: float = 0.005
@@ -96,9 +103,9 @@ class SubjectModelV2:
         k = params.push_stiffness
         self.push = np.array([k, k, k * r2, k * r2])
 
-    def _plans(self, habits: Habits):
+    def _plans(self, habits: Habits, which=None):
         S, C = synergies(self.leg, habits)
-        return element_plans(self.leg, habits, S, C, self.limits)
+        return element_plans(self.leg, habits, S, C, self.limits, which)
 
     def _motion(self, code: str, habits: Habits, rng) -> tuple[np.ndarray, np.ndarray]:
         """(primary (6,), correction (6,)) joint angles at the hold of one trial of ``code``."""
@@ -108,9 +115,9 @@ class SubjectModelV2:
         h.x_abd = float(np.clip(h.x_abd + p.trial_share_sd * rng.standard_normal(), 0.0, 1.0))
         h.phi_st = float(np.clip(h.phi_st + p.trial_share_sd * rng.standard_normal(), 0.0, 0.8))
         h.theta_st = float(np.clip(h.theta_st + p.trial_share_sd * rng.standard_normal(), -0.3, 0.5))
-        plans = self._plans(h)
-        gain = 1.0 + p.trial_gain_sd * rng.standard_normal(2)
         els = elements(code)
+        plans = self._plans(h, els)
+        gain = 1.0 + p.trial_gain_sd * rng.standard_normal(2)
         scale = [1.0, 1.0]
         if code in DIAGONAL:
             scale = list(diagonal_gains(code, h, p.diag_balance_trial_sd * rng.standard_normal()))
@@ -159,6 +166,15 @@ class SubjectModelV2:
         F = self.unit.readings(aim, rng, fs, self.push)
         return t0 + tt, F, np.full(n, block, dtype=object), trial, target
 
+    def _replace_foot(self, rng) -> None:
+        """After a break the foot is put back on the pedal: a new foot angle and placement."""
+        p, lp = self.p, self.p.leg
+        leg = LegParams(**{**lp.to_dict(),
+                           "foot_angle": lp.foot_angle + p.replace_angle_sd * rng.standard_normal(),
+                           "pivot_frac": lp.pivot_frac + p.replace_heel_sd * rng.standard_normal() / lp.foot_length,
+                           "lateral_offset": lp.lateral_offset + p.replace_lateral_sd * rng.standard_normal()})
+        self.leg = Leg(leg)
+
     def simulate(self) -> Recording:
         p = self.p
         rng = np.random.default_rng([int(p.seed), 2, MODEL_VERSION])
@@ -167,8 +183,11 @@ class SubjectModelV2:
         t0 = 0.0
         for block in BLOCKS:
             if block != BLOCKS[0]:
-                habits.comp = np.clip(np.asarray(habits.comp)
+                habits.comp = np.clip((1.0 - habits.session_drop) * np.asarray(habits.comp)
                                       + p.session_shift_sd * rng.standard_normal((4, 4)), 0.0, 1.2).tolist()
+                habits.reach = (np.asarray(habits.reach)
+                                * np.exp(p.session_reach_sd * rng.standard_normal((4, 2)))).tolist()
+                self._replace_foot(rng)
             part = self._block(block, habits, t0, rng)
             parts.append(part)
             t0 = part[0][-1] + BREAK_S

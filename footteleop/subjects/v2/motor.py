@@ -51,6 +51,7 @@ class Habits:
     reach: list = field(default_factory=lambda: [[1.0, 1.0]] * 4)
     diag_effort: float = 0.9      # each element of a diagonal vs its single direction
     diag_balance: list = field(default_factory=lambda: [0.0] * 12)
+    session_drop: float = 0.0     # fraction of the corrections lost after each break (attention)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -95,16 +96,18 @@ def solve_amplitude(leg: Leg, motion: np.ndarray, dof: int, target: float, iters
     return a1
 
 
-def element_plans(leg: Leg, h: Habits, S: np.ndarray, C: np.ndarray, workspace) -> dict:
-    """{(dof, sign): (primary (6,), correction (6,))} joint angles at the hold, rad."""
+def element_plans(leg: Leg, h: Habits, S: np.ndarray, C: np.ndarray, workspace, which=None) -> dict:
+    """{(dof, sign): (primary (6,), correction (6,))} joint angles at the hold, rad.
+
+    which: the (dof, sign) pairs to solve (default all eight)."""
     out = {}
     reach = np.asarray(h.reach, float)
-    for e in range(4):
-        for si, sign in enumerate((1.0, -1.0)):
-            target = sign * reach[e, si] * workspace[e]
-            m = S[e] + C[e]
-            a = solve_amplitude(leg, m, e, target)
-            out[(e, sign)] = (a * S[e], a * C[e])
+    which = which or [(e, sign) for e in range(4) for sign in (1.0, -1.0)]
+    for e, sign in which:
+        target = sign * reach[e, 0 if sign > 0 else 1] * workspace[e]
+        m = S[e] + C[e]
+        a = solve_amplitude(leg, m, e, target)
+        out[(e, sign)] = (a * S[e], a * C[e])
     return out
 
 

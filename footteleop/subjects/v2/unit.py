@@ -4,8 +4,8 @@ The decoders only know the nominal ``FootInterface.default()``; the generator bu
 from this unit's own physics (``UnitParams``, recorded in the file header as generator
 parameters, never read by a decoder):
 
-1. device: the nominal DeviceConfig with per-spring stiffness k_i (1 + dk_i), pretension
-   f_0i (1 + dk_i) + df0_i (free-length tolerance), hinge points A_i + dA_i, B_i + dB_i
+1. device: the nominal DeviceConfig with per-spring stiffness k_i (1 + dk_i) (pretension
+   k_i (1 + dk_i) s_0, which the zeroing of step 3 hides), hinge points A_i + dA_i, B_i + dB_i
    (attachment geometry), torsion stiffness k_7,8 (1 + dkp) and levers b_7,8 + db; the foot's
    aimed pose -> device pose and contact forces (``forces_from_intent_batch``, push stiffness
    the subject's leg stiffness);
@@ -13,11 +13,11 @@ parameters, never read by a decoder):
    f_i += mu_i z_i, z_i a play (backlash) operator on its deflection with transition width
    ``friction_width`` m (hysteresis: the reading after an outward move stays mu_i above the
    reading after the return); the pitch bearing likewise adds mu_p z_theta to the torque;
-3. cells: y = f_0 + G (I + X) (f - f_0) + o, per-cell gain G = diag(1 + g_i), cross-talk X
-   (off-diagonal) on the loads beyond the home readings f_0 (the unit is zeroed at assembly with
-   the pretension on), residual zero offset o_i (the unloaded one-way pitch modules rest lightly
-   on cells 7, 8: o_7,8 > 0); plus white noise ``noise_n`` and slow drift (random walk,
-   ``drift_n`` N/sqrt(s)).
+3. cells: y = f_0,nom + G (I + X) (f - f_0) + o, per-cell gain G = diag(1 + g_i), cross-talk X
+   (off-diagonal) on the loads beyond the unit's home forces f_0: the unit is zeroed at assembly
+   with the MF at home, so that its cells read the nominal f_0,nom (5.6 N x 6, 0, 0) there, up
+   to a residual offset o_i (the unloaded one-way pitch modules rest lightly on cells 7, 8:
+   o_7,8 > 0); plus white noise ``noise_n`` and slow drift (random walk, ``drift_n`` N/sqrt(s)).
 """
 
 from __future__ import annotations
@@ -36,7 +36,6 @@ class UnitParams:
     """Tolerances of one unit (relative, m, N, N m); zeros = the nominal device."""
 
     dk: list = field(default_factory=lambda: [0.0] * 6)
-    df0: list = field(default_factory=lambda: [0.0] * 6)
     d_base: list = field(default_factory=lambda: [[0.0, 0.0]] * 6)
     d_mobile: list = field(default_factory=lambda: [[0.0, 0.0]] * 6)
     dk_pitch: list = field(default_factory=lambda: [0.0, 0.0])
@@ -79,12 +78,13 @@ class Unit:
             base_points=c.base_points + np.asarray(p.d_base, float),
             mobile_points=c.mobile_points + np.asarray(p.d_mobile, float),
             k=k,
-            pretension=c.pretension * (1.0 + dk) + np.asarray(p.df0, float),
+            pretension=c.pretension * (1.0 + dk),
             k_pitch=tuple(float(v) for v in np.asarray(c.k_pitch) * (1.0 + np.asarray(p.dk_pitch))),
             levers=tuple(float(v) for v in np.asarray(c.levers) + np.asarray(p.d_lever)),
             source=f"{c.source} (unit within tolerance)",
         )
         self.device = FootInterface(cfg)
+        self.nominal_home = nom.home_forces.copy()   # what the zeroing at assembly sets home to
         self.cells = np.diag(1.0 + np.asarray(p.gain, float)) @ (np.eye(8) + np.asarray(p.crosstalk, float))  # G (I + X)
 
     def true_forces(self, aim: np.ndarray, push_stiffness=None) -> np.ndarray:
@@ -103,8 +103,8 @@ class Unit:
     def readings(self, aim: np.ndarray, rng: np.random.Generator, fs: float,
                  push_stiffness=None) -> np.ndarray:
         """Load-cell readings (n, 8) N: cells (gain, cross-talk, offset) + noise + drift."""
-        f0 = self.device.home_forces
-        F = (self.true_forces(aim, push_stiffness) - f0) @ self.cells.T + f0 + np.asarray(self.p.offset)
+        F = (self.true_forces(aim, push_stiffness) - self.device.home_forces) @ self.cells.T
+        F = F + self.nominal_home + np.asarray(self.p.offset)
         n = F.shape[0]
         drift = np.cumsum(self.p.drift_n * np.sqrt(1.0 / fs) * rng.standard_normal((n, 8)), axis=0)
         return F + drift + self.p.noise_n * rng.standard_normal((n, 8))
