@@ -144,11 +144,22 @@ def test_guide_friction_makes_hysteresis():
 
 
 # ------------------------------------------------------------------------- pinned kinematic table
-#: docs/subjects.md, "v2: realism procedure" (kinematic, fit on set 1, shipped cohort v2), %
+#: docs/subjects.md, "v2: realism procedure" (kinematic, fit on set 1, shipped cohort v2), % mean, sd
 PINNED = {
-    "calibration": {"set1": (None, None), "set2": (None, None), "set3": (None, None)},
-    "block": {"set1": (None, None), "set2": (None, None), "set3": (None, None)},
+    "calibration": {"set1": (69.2, 17.5), "set2": (66.8, 12.4), "set3": (56.6, 10.7)},
+    "block": {"set1": (69.2, 17.5), "set2": (65.6, 12.9), "set3": (58.4, 10.4)},
 }
+#: per subject, calibration scales, % (sets 1-3): the fast pin
+PINNED_SUBJECTS = {1: (98, 90, 61), 10: (52, 57, 37)}
+
+
+@pytest.mark.parametrize("k", sorted(PINNED_SUBJECTS))
+def test_kinematic_accuracy_of_two_v2_subjects_is_pinned(k):
+    from footteleop.subjects.tune_v2 import kinematic_table
+
+    t = kinematic_table([read_recording(shipped_path_v2(k))], normalise=("calibration",))["calibration"]
+    for s, want in zip(("set1", "set2", "set3"), PINNED_SUBJECTS[k]):
+        assert abs(100 * t[s][0] - want) <= 2.0, (k, s, 100 * t[s][0])
 
 
 @pytest.fixture(scope="module")
@@ -158,6 +169,7 @@ def kinematic_table():
     return kinematic_table([read_recording(shipped_path_v2(k)) for k in range(1, 11)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("norm", ["calibration", "block"])
 def test_kinematic_cohort_v2_table_is_pinned(kinematic_table, norm):
     for s, (mean, sd) in PINNED[norm].items():
