@@ -34,7 +34,7 @@ import numpy as np
 from .directions import ALL_CODES, BLOCKS
 from .errors import RecordingError
 from .paths import resolve_recording
-from .safety.bounded import MAX_LINE, kind_of, parse_float, parse_int
+from .safety.bounded import MAX_LINE, MAX_META_LINE, kind_of, parse_float, parse_int
 
 #: ``# sample_rate_hz`` must lie in (0, MAX_RATE_HZ]
 MAX_RATE_HZ = 1e6
@@ -200,15 +200,18 @@ class _Parser:
         with fh:
             lineno = 0
             while True:
-                # bounded: never more than MAX_LINE + 1 bytes of one line in memory
-                raw = fh.readline(MAX_LINE + 2)
+                # bounded: never more than MAX_META_LINE + 1 bytes of one line in memory. A
+                # "# key: value" metadata line may carry a generator's parameters (cohort v2's
+                # are ~5 kB); every other line is a row and gets MAX_LINE
+                raw = fh.readline(MAX_META_LINE + 2)
                 if not raw:
                     break
                 lineno += 1
-                if len(raw) > MAX_LINE + 1 or (len(raw) == MAX_LINE + 1
-                                               and not raw.endswith(b"\n")):
-                    raise self.fail(lineno, f"line longer than {MAX_LINE} bytes: not a "
-                                            "recording row")
+                limit = MAX_META_LINE if raw.startswith(b"#") else MAX_LINE
+                if len(raw) > limit + 1 or (len(raw) == limit + 1 and not raw.endswith(b"\n")):
+                    raise self.fail(lineno, f"line longer than {limit} bytes: not a "
+                                            + ("metadata line" if limit == MAX_META_LINE
+                                               else "recording row"))
                 if b"\x00" in raw:
                     raise self.fail(lineno, "binary data (NUL byte): not a CSV recording")
                 try:

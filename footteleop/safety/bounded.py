@@ -16,6 +16,8 @@ from pathlib import Path
 
 #: longest line of a text recording (bytes, without the newline)
 MAX_LINE = 4096
+#: bytes in one '# key: value' metadata line of a recording (a generator's parameters)
+MAX_META_LINE = 65536
 #: longest number in a text field (characters): 17 significant digits, sign, point, exponent
 MAX_NUMBER = 40
 #: largest subject-model JSON (bytes) and its deepest nesting
