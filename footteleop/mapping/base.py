@@ -41,6 +41,7 @@ MODEL_SCHEMA = {
     "format": Str((FORMAT,), required=True),
     "format_version": Num(FORMAT_VERSION, FORMAT_VERSION, integer=True, required=True),
     "method": Str(required=True, max_len=64),
+    "protocol": Str(("v1", "v2")),       # the calibration protocol it was fitted with
     "home": Vec(8, Num(-1e4, 1e4, unit="N"), required=True),
     "scale_hi": Vec(4, Num(0.0, 1e12, lo_open=True), required=True),
     "scale_lo": Vec(4, Num(0.0, 1e12, lo_open=True), required=True),

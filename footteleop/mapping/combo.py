@@ -40,6 +40,7 @@ import numpy as np
 
 from ..directions import DIAGONAL, HOME
 from ..metrics import direction_accuracy
+from ..schema import Any_, Either, Mat, Null, Num, Str, Table, Vec
 from .base import Mapping, _mat, _vec, apply_scale, piecewise_scale
 from .ica import zscore_sigma
 from .ridge import _targets
@@ -201,6 +202,19 @@ class ComboMapping(Mapping):
         return r
 
     # -- persistence ---------------------------------------------------------------------------
+    #: omega, phase and W have shapes set by n_features and W1: _load_params checks them
+    PARAMS = Table({
+        "sigma": Vec(8, Num(0.0, 1e9, lo_open=True, unit="N"), required=True),
+        "W1": Either((Null(), Mat(4, 8, Num(-1e9, 1e9)))),
+        "omega": Any_(), "phase": Any_(), "W": Any_(),
+        "ell": Either((Str(("inf",)), Num(0.0, 1e9, lo_open=True))),
+        "lambda": Num(0.0, 1e12),
+        "diagonal_weight": Num(0.0, 1e6),
+        "n_features": Num(0, 4096, integer=True, required=True),
+        "random_state": Either((Null(), Num(0, 2**32 - 1, integer=True))),
+        "features": Str(max_len=1024, nonempty=False),
+    })
+
     def _params(self) -> dict:
         return {"sigma": self.sigma.tolist(),
                 "W1": None if self.W1 is None else self.W1.tolist(),
