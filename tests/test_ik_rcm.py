@@ -40,7 +40,8 @@ def test_rcm_round_trip(foot):
     assert np.arccos(-d1[2]) == pytest.approx(np.arccos(-d0[2]) + 0.1)
     d2 = rcm_to_pose(foot.trocar, [0.2, 0, 0.1, 0], ref).rotation[:, 2]
     assert d2[2] == pytest.approx(d0[2])
-    assert np.arctan2(d2[1], d2[0]) - np.arctan2(d0[1], d0[0]) == pytest.approx(0.2)
+    turn = np.arctan2(d2[1], d2[0]) - np.arctan2(d0[1], d0[0])
+    assert np.angle(np.exp(1j * turn)) == pytest.approx(0.2)     # wrapped to (-pi, pi]
 
 
 def test_home_is_r_zero(scene, foot):
@@ -170,17 +171,21 @@ def test_smooth_slowdown_near_singularity(scene, foot):
 def test_roll_yields_before_tip_when_joint7_is_pinned(scene, foot):
     """At pan -33 deg joint 7 carries pan and roll; asking for more roll than it has left must
     not cost tip accuracy (roll is one priority level below RCM + tip; synthetic targets)."""
-    ik = _ik(scene, foot, rcm_limits=scene.rcm_limits)
+    # joint 7 is centred at home (q7 = 0) and the shipped [rcm] roll box (+-90 deg) is what the
+    # arm reaches: widen the roll limits here so that the push can run joint 7 to its limit
+    lim = np.array(scene.rcm_limits, float)
+    lim[3] = np.radians([-200.0, 200.0])
+    ik = _ik(scene, foot, rcm_limits=lim)
     r0 = ik.home_rcm()
-    goal = np.array([np.radians(-33), 0.0, 0.171, np.radians(50)])
+    goal = np.array([np.radians(-33), 0.0, 0.171, np.radians(95)])
     a = 0.5 - 0.5 * np.cos(np.pi * np.arange(2000) / 2000)
     approach = r0 + a[:, None] * (goal - r0)
     out = ik.run(foot.q_home, approach)
     q = out.q[-1]
     assert out.tip_error.max() < 1e-3
-    # roll steps to 80 deg (beyond joint 7 on this branch) while the tip moves 5 mm deeper
+    # roll steps to 180 deg (beyond joint 7 on this branch) while the tip moves 5 mm deeper
     push = np.tile(goal, (1500, 1))
-    push[:, 3] = np.radians(80)
+    push[:, 3] = np.radians(180)
     push[:, 2] += np.linspace(0.0, 0.005, 1500)
     out = ik.run(q, push)
     assert np.all(out.q >= foot.q_min) and np.all(out.q <= foot.q_max)
