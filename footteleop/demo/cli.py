@@ -96,7 +96,9 @@ def main(argv=None) -> int:
               f"mapping {demo.pipeline.mapping.name}, hands {opts.hands}", flush=True)
         report = demo.run(publish=publish, check=check, realtime=args.realtime)
         if vt is not None:
-            _wait_drawn(vt, demo.final_t)
+            # the last snapshot drawn before the screenshot or the end; an interrupted run
+            # (Ctrl-C) ends now: the operator asked it to, and its last state may never be drawn
+            _wait_drawn(vt, demo.final_t, timeout=2.0 if report["interrupted"] else 30.0)
             report["viewer"] = {"url": server.web_url, **vt.status()}
         if args.screenshot and not report["interrupted"]:
             from ..viewer import screenshot
