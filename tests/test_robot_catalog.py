@@ -17,6 +17,7 @@ from footteleop.robot import load_scene
 from footteleop.robot.catalog import ROBOTS
 
 SHIPPED = (robots_dir() / "scene.toml").read_text()
+FOOT_SEED_LINE = re.compile(r'^q_seed = \[0\.0, -0\.30, 0\.0, -2\.10, 0\.0, 1\.90, 0\.0\]\n', re.M)
 FOOT_ROBOT_LINE = re.compile(r'^(name = "foot"\nrole = "foot".*\n)robot = "panda".*\n', re.M)
 
 
@@ -24,6 +25,11 @@ def scene_text(foot_lines: str) -> str:
     """The shipped scene with the foot arm's ``robot = "panda"`` line replaced."""
     text, n = FOOT_ROBOT_LINE.subn(lambda m: m.group(1) + foot_lines, SHIPPED)
     assert n == 1
+    if not foot_lines.startswith('robot = "panda"'):
+        # the shipped foot arm's q_seed (joint 7 re-centred) is a Panda posture: another robot
+        # takes its catalog seed unless the test gives one
+        text, k = FOOT_SEED_LINE.subn("", text, count=1)
+        assert k == 1
     return text
 
 
