@@ -24,7 +24,7 @@ from footteleop.cli import main
 from footteleop.errors import ConfigError, InputError, ModelError
 from footteleop.input import open_input
 from footteleop.input.openers import BUILTIN
-from footteleop.mapping import MAPPINGS, fit_mapping, load_model, resolve_name
+from footteleop.mapping import DEFAULT_MAPPING, MAPPINGS, fit_mapping, load_model, resolve_name
 
 pytestmark = pytest.mark.slow
 
@@ -151,7 +151,7 @@ def test_builtins_without_entry_points(monkeypatch):
     monkeypatch.setattr(registry, "_entry_points", lambda group: [])
     assert set(registry.plugins(registry.INPUTS, BUILTIN)) == set(BUILTIN)
     assert type(open_input("udp://127.0.0.1:0")).__name__ == "UdpSource"
-    assert resolve_name("ours") == "ridge"
+    assert resolve_name("ours") == DEFAULT_MAPPING
 
 
 def test_pyproject_registers_every_builtin():

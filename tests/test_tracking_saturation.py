@@ -86,8 +86,10 @@ def test_saturates_keeps_the_mapping_and_returns(parts):
     assert rep["mapping_shifts"] == 0
     assert rep["saturated_fraction"] > 0.0
     assert rep["mechanisms"]["saturated_by_coordinate"]["roll"] > 100
-    # the foot is home again: the command is home (mapping kept) and so is the instrument
-    assert np.abs(rt[-1] - r_home).max() < 1e-6
+    # the foot is home again: the command is home (mapping kept) and so is the instrument. A
+    # foot at home reads as "foot off" (deadman): that hold brakes from the last residual speed
+    # and holds the command where the arm stopped (teleop/holds.py), within 0.1 deg of home
+    assert np.abs(rt[-1] - r_home).max() < 2e-3
     assert run["e"][-1] < 1e-3 and math.degrees(run["roll"][-1]) < 2.0
     tip_home = p.arm.tool_pose(p.arm.q_home).translation
     assert np.linalg.norm(p.arm.tool_pose(run["q"][-1]).translation - tip_home) < 1e-3

@@ -125,11 +125,11 @@ def loto_accuracy(name: str, rec, device, protocol: str | None = None, blk: Bloc
     cross-validation included) on the calibration data without trial k, scored on single1's
     trial k; pooled over the three folds' samples. {normalise: accuracy}: "calibration" uses
     the fold model's scales, "block" the min-max of the held-out trial's outputs."""
-    from . import MAPPINGS
+    from . import mapping_class
     from ..metrics import direction_flags
     from .protocol import calibration_data
 
-    cls = MAPPINGS[name]
+    cls = mapping_class(name)          # built-in or plugin (footteleop.mappings entry point)
     cal = calibration_data(rec, protocol or cls.protocol)
     blk = blk if blk is not None else Block(rec.select(block="single1"), device)
     hits = {n: [0, 0] for n in normalisations}
