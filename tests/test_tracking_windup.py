@@ -46,8 +46,11 @@ def test_worst_episode_against_the_operator(episode):
     assert rep["mapping_shifts"] == 0
     assert rep["rcm_error_mm"]["max"] < 0.5
     assert rep["joint_limit_violations"] == 0 and rep["velocity_limit_violations"] == 0
-    # every cycle accounted for: the shadow equals the pipeline's smoother until a clamp
-    unsat_before = ~np.logical_or.accumulate(res.saturated.any(axis=1))
+    # every cycle accounted for: the shadow equals the pipeline's smoother until a clamp or a
+    # hold (a hold brakes the pipeline's smoother to rest, teleop/holds.py; the shadow follows
+    # the command law)
+    unsat_before = ~np.logical_or.accumulate(res.saturated.any(axis=1) | (res.reason != ""))
+    print("cycles before the first clamp or hold:", int(unsat_before.sum()))
     assert np.allclose(res.r_smoothed[unsat_before], res.r[unsat_before], atol=1e-12)
     assert rep["saturated_fraction"] < 0.01
     # pinned: the raw command leads by Ruckig's designed lag (tens of mm in fast moves)
