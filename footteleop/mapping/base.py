@@ -213,8 +213,11 @@ class Mapping:
     @classmethod
     def from_dict(cls, d: dict, where: str = "<dict>") -> "Mapping":
         # the whole file first: types, finite values, ranges, unknown keys, blamed on the file
-        check(d, Table({**MODEL_SCHEMA, "params": Table(cls.PARAMS.fields, required=True)}),
-              where, ModelError)
+        # a class that declares no PARAMS (a third-party plugin) validates its own params in
+        # _load_params; the built-ins declare theirs
+        params = (Table(cls.PARAMS.fields, required=True) if cls.PARAMS.fields
+                  else Any_(required=True))
+        check(d, Table({**MODEL_SCHEMA, "params": params}), where, ModelError)
         m = cls()
         try:
             m.home = _vec(d["home"], 8, "home")
