@@ -94,6 +94,23 @@ def _vertices(go: pin.GeometryObject) -> np.ndarray:
     elif hasattr(g, "halfSide"):
         h = np.asarray(g.halfSide, float)
         V = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) * h
+    elif type(g).__name__ in ("Cylinder", "Capsule", "Sphere", "Cone"):
+        # primitives (a URDF without meshes, e.g. robots/iiwa14.urdf): points on a polygon
+        # circumscribing each rim (radius / cos(pi/n)), so their bounding capsule contains
+        # the solid; a sphere / capsule end adds its poles
+        n = 16
+        r = float(g.radius) / np.cos(np.pi / n)
+        h = float(getattr(g, "halfLength", 0.0))
+        a = 2 * np.pi * np.arange(n) / n
+        ring = np.column_stack([r * np.cos(a), r * np.sin(a), np.zeros(n)])
+        zs = (-h, h) if h > 0 else (0.0,)
+        V = np.vstack([ring + [0.0, 0.0, z] for z in zs])
+        if type(g).__name__ in ("Capsule", "Sphere"):
+            V = np.vstack([V, [[0.0, 0.0, h + g.radius], [0.0, 0.0, -h - g.radius]],
+                           [ring + [0.0, 0.0, z] for z in (-h - 0.7 * g.radius,
+                                                            h + 0.7 * g.radius)][0],
+                           [ring + [0.0, 0.0, z] for z in (-h - 0.7 * g.radius,
+                                                            h + 0.7 * g.radius)][1]])
     else:
         raise RobotError(f"collision geometry {go.name!r}: unsupported shape {type(g).__name__}")
     M = go.placement
