@@ -34,6 +34,35 @@ class JointLimits:
     source: str
 
 
+def arm_urdf(arm) -> Path:
+    """The URDF file of ``arm`` (footteleop.robot.Arm): its own file for a URDF arm or a
+    catalog robot shipped in robots/, else example-robot-data's file for that robot."""
+    import re
+
+    src = str(getattr(arm, "robot_source", "") or "")
+    m = re.fullmatch(r"example-robot-data '(.+)'", src)
+    if m is None:
+        if src.startswith("robots/"):
+            from ..paths import robots_dir
+
+            return robots_dir() / src.removeprefix("robots/")
+        if src and Path(src).is_file():
+            return Path(src)
+        return panda_urdf()
+    try:
+        from example_robot_data.robots_loader import ROBOTS, getModelPath
+    except ImportError as exc:
+        raise RobotError(f"example-robot-data missing ({exc}); pip install example-robot-data") from None
+    from os.path import join
+
+    L = ROBOTS[m.group(1)]
+    rel = join(L.path, L.urdf_subpath, L.urdf_filename)
+    try:
+        return Path(join(getModelPath(rel), rel))
+    except IOError as exc:
+        raise RobotError(f"example-robot-data: {rel} not found ({exc})") from None
+
+
 def panda_urdf() -> Path:
     """The Panda URDF that example-robot-data ships (the arms of the scene)."""
     try:

@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..safety import JointMonitor, urdf_joint_limits
-from ..safety.limits import panda_urdf
+from ..errors import RobotError
+from ..safety.limits import JointLimits, arm_urdf
 from ..trajectory.brake import Brake
 
 
@@ -35,7 +36,15 @@ class HoldStage:
         self.brake = Brake.from_config(config, 4, pipeline.dt)
         arm = pipeline.arm
         names = [arm.model.names[j] for j in range(1, arm.model.njoints)]
-        self.limits = urdf_joint_limits(urdf or panda_urdf(), names)
+        try:
+            self.limits = urdf_joint_limits(urdf or arm_urdf(pipeline.arm), names)
+        except RobotError:
+            if urdf is not None:
+                raise
+            # a robot whose URDF file we cannot read joint by joint (e.g. example-robot-data's
+            # UR5): the limits Pinocchio parsed from it, unscaled (still not the IK's copies)
+            self.limits = JointLimits(tuple(names), arm.q_min.copy(), arm.q_max.copy(),
+                                      arm.v_max.copy(), f"{arm.robot_source} (as parsed)")
         self.monitor = JointMonitor(self.limits, pipeline.dt, pipeline.ik.q)
         self.braking = False
         self.last_frozen = True
