@@ -83,11 +83,7 @@ class Saturation:
         return CommandTracking._errors(R.tolist(), tx, ty, tz, Rt, tt)
 
     def band(self, r_a) -> tuple[np.ndarray, np.ndarray]:
-        ins = max(float(r_a[2]), self._ins_min)
-        sb = max(math.sin(self.ik.rcm.beta0 + float(r_a[1])), 0.1)
-        m = np.array([self.tip_margin / (ins * sb), self.tip_margin / ins, self.tip_margin,
-                      self.roll_margin])
-        return r_a - m, r_a + m
+        return margin_band(self.ik, self._ins_min, self.tip_margin, self.roll_margin, r_a)
 
     def step(self, q, r, fk=None) -> bool:
         sat = self.saturated
@@ -115,3 +111,13 @@ class Saturation:
         self.counts += sat
         self.cycles += 1
         return True
+
+
+def margin_band(ik, ins_min: float, tip_margin: float, roll_margin: float, r_a):
+    """(lo, hi) (4,) about the achieved r_a: per coordinate, the r change that moves the tip by
+    ``tip_margin`` m (pan: / (insertion sin(beta0 + tilt)), tilt: / insertion, insertion: 1) and
+    the roll by ``roll_margin`` rad. Shared by Saturation and the opt-in BackCalculation."""
+    ins = max(float(r_a[2]), ins_min)
+    sb = max(math.sin(ik.rcm.beta0 + float(r_a[1])), 0.1)
+    m = np.array([tip_margin / (ins * sb), tip_margin / ins, tip_margin, roll_margin])
+    return r_a - m, r_a + m

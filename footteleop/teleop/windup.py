@@ -69,11 +69,9 @@ class BackCalculation:
         return self.ik.rcm.from_pose(self.data.oMf[self.ik.frame])
 
     def band(self, r_a) -> tuple[np.ndarray, np.ndarray]:
-        ins = max(float(r_a[2]), self._ins_min)
-        sb = max(math.sin(self.ik.rcm.beta0 + float(r_a[1])), 0.1)
-        m = np.array([self.tip_margin / (ins * sb), self.tip_margin / ins, self.tip_margin,
-                      self.roll_margin])
-        return r_a - m, r_a + m
+        from .saturation import margin_band
+
+        return margin_band(self.ik, self._ins_min, self.tip_margin, self.roll_margin, r_a)
 
     def step(self, res, q, u) -> bool:
         if not self.enabled or (res.tip_error <= self.tip_margin
