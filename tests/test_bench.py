@@ -132,7 +132,9 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
     # the full cycle contains the floor's work, and the scene contains the foot cycle's
     assert rows["cycle_unpaced_us"]["median"] > rows["floor_us"]["median"]
     assert rows["cycle_us"]["driving_fraction"] > 0.5       # the arm was actually driven
-    assert rows["hil_udp_us"]["received"] >= rows["hil_udp_us"]["n"]
+    hil = rows["hil_udp_us"]
+    assert hil["received"] >= hil["n"] + hil["superseded"]        # newest wins, the rest counted
+    assert 0.0 <= hil["superseded_fraction"] <= 1.0
     vs = rows["viewer_scene_cycle_us"]
     assert 0.0 <= vs["deadline_miss_fraction"] <= 1.0 and vs["viewer"]["published"] > 0
     assert set(vs["worst_cycle"]["stages_us"]) == {"foot", "left", "right", "viewer"}

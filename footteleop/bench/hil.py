@@ -35,6 +35,12 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
     The emulator runs in a separate process because in a thread its 0.5 ms spin-wait holds the
     GIL against the receiving loop, which then measures GIL hand-over, not the pipeline.
     Lost datagrams are counted, not timed.
+
+    The receiver treats a backlog as the live loop does (teleop/loop.py, "latest value wins"):
+    datagrams already waiting behind the one just read are drained and only the newest is
+    stepped and timed; the others are counted as ``superseded``. Stepping every datagram would
+    time a queue: on a host where one step costs more than the 1 ms period the backlog, and
+    with it the "latency", grows without bound (482 ms median seen on a slow VM).
     """
     import multiprocessing as mp
 
@@ -63,7 +69,7 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
 
         rt = enter_realtime()              # as the paced rows: gc frozen, pinned, SCHED_FIFO
         try:
-            got = _receive(src, pipe, n, warmup, epoch, lat, wire, perf)
+            got, superseded = _receive(src, pipe, n, warmup, epoch, lat, wire, perf)
         finally:
             granted = {k: v for k, v in rt.items() if not k.startswith("_")}
             leave_realtime(rt)
@@ -82,16 +88,22 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
             "send_to_receive_us": summarize(wire[:timed], scale=1e6).as_dict(),
             "emulator_hz": 1.0 / DT, "sent": sent, "received": stats["received"],
             "lost": stats["lost"], "rejected": stats["rejected"], "emulator_slips": slips,
+            "superseded": superseded,
+            "superseded_fraction": superseded / max(1, stats["received"]),
             "emulator": "separate process", "realtime": granted}
 
 
-def _receive(src, pipe, n, warmup, epoch, lat, wire, perf) -> int:
-    """The receiving loop: block on each datagram, step the pipeline on it, time it."""
-    got = 0
+def _receive(src, pipe, n, warmup, epoch, lat, wire, perf) -> tuple[int, int]:
+    """The receiving loop: block on a datagram, drain what waits behind it (newest wins), step
+    the pipeline on the newest, time it. Returns (steps, superseded datagrams)."""
+    got = superseded = 0
     while got < n + warmup:
         s = src.read(timeout=0.5)
         if s is None:
             break                                       # the emulator stopped (or stalled)
+        while (nxt := src.read(timeout=0.0)) is not None:
+            s = nxt
+            superseded += got >= warmup
         o = pipe.step(s.forces, got * DT)
         t_out = perf()
         _keep_engaged(pipe, o)
@@ -99,7 +111,7 @@ def _receive(src, pipe, n, warmup, epoch, lat, wire, perf) -> int:
             lat[got - warmup] = t_out - (epoch + s.t_device)
             wire[got - warmup] = s.t_host - (epoch + s.t_device)
         got += 1
-    return got
+    return got, superseded
 
 
 # --------------------------------------------------------------------------- the run

@@ -128,6 +128,9 @@ def latency_lines(result: dict) -> list[str]:
                 cells[5] = (f"p99.9 {fmt(row.get('p999'))}; deadline misses "
                             f"{row['deadline_misses']:,} ({fmt(100 * row['deadline_miss_fraction'], 3)} %)"
                             + (f"; {row['realtime']['scheduler']}" if row.get("realtime") else ""))
+            elif "superseded_fraction" in row:
+                cells[5] = (f"superseded by a newer datagram {fmt(100 * row['superseded_fraction'], 2)} %"
+                            f"; lost {row.get('lost', 0)}")
         judged = [goals[g] for g in ROW_GOALS.get(name, ()) if g in goals]
         cells.insert(5, ", ".join(verdict(g["met"]) for g in judged))
         body.append(cells)
