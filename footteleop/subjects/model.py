@@ -156,14 +156,16 @@ class SubjectModel:
         self.limits = np.asarray(device.workspace, float).reshape(4)
 
     # -- one movement's produced amplitude -------------------------------------------------------
-    def _amplitude(self, code: str, M: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """(A (4,), intended mask (4,) bool): the produced normalised pose at the hold."""
+    def _amplitude(self, code: str, M: np.ndarray, rng: np.random.Generator):
+        """(A (4,), intended mask (4,) bool, u (4,)): the produced normalised pose at the hold
+        and the intent u it was produced from (before the coupling: the hidden intent)."""
         p = self.p
         v = intent(code)
         reach = np.where(v > 0, p.reach_pos, p.reach_neg)
         u = v * reach * (1.0 + p.trial_gain_sd * rng.standard_normal())
         M_t = M + p.trial_coupling_sd * rng.standard_normal((4, 4)) * (1.0 - np.eye(4))
         even = np.zeros(4)
+        u0 = u.copy()               # the intent without the diagonal's balance (trace only)
         if code in DIAGONAL:
             k = DIAGONAL.index(code)
             b = p.diag_balance[k] + p.diag_balance_trial_sd * rng.standard_normal()
@@ -177,10 +179,11 @@ class SubjectModel:
                           + np.asarray(p.even[_single_index(second)]))
         else:
             even = np.asarray(p.even[_single_index(code)], float)
-        return M_t @ u + even, v != 0
+        return M_t @ u + even, v != 0, np.stack([u, u0])
 
     # -- one block -------------------------------------------------------------------------------
-    def _block(self, block: str, M: np.ndarray, t0: float, rng: np.random.Generator):
+    def _block(self, block: str, M: np.ndarray, t0: float, rng: np.random.Generator,
+               trace: dict | None = None):
         p = self.p
         fs = p.sample_rate_hz
         jit = lambda mean: mean * float(np.exp(p.duration_cv * rng.standard_normal()))
@@ -189,8 +192,8 @@ class SubjectModel:
         for code, trial in block_movements(block):
             mv = Movement(block, code, trial, t, jit(p.t_out), p.hold * (1 + 0.1 * rng.random()),
                           jit(p.t_back))
-            A, main = self._amplitude(code, M, rng)
-            moves.append((mv, A, main))
+            A, main, u = self._amplitude(code, M, rng)
+            moves.append((mv, A, main, u))
             t = mv.end + jit(p.rest)
         n = int(np.ceil(t * fs))
         tt = np.arange(n) / fs
@@ -198,13 +201,19 @@ class SubjectModel:
         target = np.full(n, "home", dtype=object)
         trial = np.zeros(n, int)
         lag = np.asarray(p.lag, float)
-        for mv, A, main in moves:
+        U = np.zeros((n, 2, 4))     # trace only: the intent u x the intended DOFs' time course
+        V = np.zeros((n, 4))        # trace only: intent(code) x the same time course
+        for mv, A, main, u in moves:
             i0 = int(np.ceil(mv.start * fs))
             i1 = min(n, int(np.ceil((mv.end + lag.max()) * fs)) + 1)
             tl = tt[i0:i1][:, None] - mv.start - np.where(main, 0.0, lag)[None, :]
             out = min_jerk(tl / mv.t_out)
             back = min_jerk((tl - mv.t_out - mv.hold) / mv.t_back)
             P[i0:i1] += A[None, :] * (out - back)
+            s0 = min_jerk((tt[i0:i1] - mv.start) / mv.t_out) - min_jerk(
+                (tt[i0:i1] - mv.start - mv.t_out - mv.hold) / mv.t_back)
+            U[i0:i1] += s0[:, None, None] * u[None]
+            V[i0:i1] += s0[:, None] * np.sign(u[0])[None, :]
             lab = (tt[i0:i1] >= mv.start) & (tt[i0:i1] < mv.end)
             target[i0:i1][lab] = mv.code
             trial[i0:i1][lab] = mv.trial
@@ -216,12 +225,17 @@ class SubjectModel:
         offset = p.home_offset_sd * rng.standard_normal(4)
         Q = (P + noise + tremor + offset) * self.limits
         F = _forces(self.device, Q)
+        if trace is not None:       # hidden signals for the oracles (mapping/oracle.py)
+            sat = self.device._intent(Q, None)[0] if hasattr(self.device, "_intent") else Q
+            trace.setdefault(block, {}).update(intent=V, planned=U[:, 0], balanced=U[:, 1], aim=Q, pose=sat,
+                                               limits=self.limits.copy())
         drift = np.cumsum(p.drift_n * np.sqrt(1.0 / fs) * rng.standard_normal((n, 8)), axis=0)
         F = F + drift + p.sensor_noise_n * rng.standard_normal((n, 8))
         return t0 + tt, F, np.full(n, block, dtype=object), trial, target
 
-    def simulate(self) -> Recording:
-        """The whole protocol (single1, break, single2, break, diagonal) as a Recording."""
+    def simulate(self, trace: dict | None = None) -> Recording:
+        """The whole protocol (single1, break, single2, break, diagonal) as a Recording;
+        ``trace`` (a dict) is filled per block with the hidden per-sample signals."""
         p = self.p
         rng = np.random.default_rng([int(p.seed), MODEL_VERSION])
         M = np.asarray(p.mixing, float)
@@ -230,7 +244,7 @@ class SubjectModel:
         for block in BLOCKS:
             if block != BLOCKS[0]:
                 M = M + p.session_shift_sd * rng.standard_normal((4, 4)) * (1.0 - np.eye(4))
-            part = self._block(block, M, t0, rng)
+            part = self._block(block, M, t0, rng, trace)
             parts.append(part)
             t0 = part[0][-1] + BREAK_S
         t, F, b, tr, tg = (np.concatenate([q[k] for q in parts]) for k in range(5))

@@ -107,8 +107,11 @@ class SubjectModelV2:
         S, C = synergies(self.leg, habits)
         return element_plans(self.leg, habits, S, C, self.limits, which)
 
-    def _motion(self, code: str, habits: Habits, rng) -> tuple[np.ndarray, np.ndarray]:
-        """(primary (6,), correction (6,)) joint angles at the hold of one trial of ``code``."""
+    def _motion(self, code: str, habits: Habits, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(primary (6,), correction (6,)) joint angles at the hold of one trial of ``code``, and
+        the subject's planned pose at the hold u (2, 4), in workspace units: per element
+        sign x reach x trial gain x diagonal scale (the hidden intent the plan aims at), and
+        the same without the diagonal's balance e^(+-b/2) (diag_effort only)."""
         p = self.p
         h = Habits(**{**habits.to_dict()})
         h.comp = np.clip(np.asarray(h.comp) + p.trial_comp_sd * rng.standard_normal((4, 4)), 0.0, 1.2).tolist()
@@ -122,13 +125,17 @@ class SubjectModelV2:
         if code in DIAGONAL:
             scale = list(diagonal_gains(code, h, p.diag_balance_trial_sd * rng.standard_normal()))
         prim, corr = np.zeros(6), np.zeros(6)
+        u = np.zeros((2, 4))        # [planned, planned without the diagonal's balance e^(+-b/2)]
+        reach = np.asarray(h.reach, float)
         for (e, sign), g, s in zip(els, gain, scale):
             a, c = plans[(e, sign)]
             prim += g * s * a
             corr += g * s * c
-        return prim, corr
+            u[0, e] = sign * reach[e, 0 if sign > 0 else 1] * g * s
+            u[1, e] = sign * reach[e, 0 if sign > 0 else 1] * g * (h.diag_effort if code in DIAGONAL else 1.0)
+        return prim, corr, u
 
-    def _block(self, block: str, habits: Habits, t0: float, rng):
+    def _block(self, block: str, habits: Habits, t0: float, rng, trace: dict | None = None):
         p = self.p
         fs = p.sample_rate_hz
         jit = lambda mean: mean * float(np.exp(p.duration_cv * rng.standard_normal()))
@@ -145,14 +152,19 @@ class SubjectModelV2:
         amp = np.zeros((n, 6))
         target = np.full(n, "home", dtype=object)
         trial = np.zeros(n, int)
+        U = np.zeros((n, 2, 4))     # trace only: planned pose u x the primary's time course
+        V = np.zeros((n, 4))        # trace only: intent(code) x the same time course
         lag = habits.comp_lag
-        for mv, prim, corr in moves:
+        for mv, prim, corr, u in moves:
             i0 = int(np.ceil(mv.start * fs))
             i1 = min(n, int(np.ceil((mv.end + lag) * fs)) + 1)
             for part, dl in ((prim, 0.0), (corr, lag)):
                 tl = tt[i0:i1] - mv.start - dl
                 s = min_jerk(tl / mv.t_out) - min_jerk((tl - mv.t_out - mv.hold) / mv.t_back)
                 Q[i0:i1] += s[:, None] * part[None, :]
+                if dl == 0.0:
+                    U[i0:i1] += s[:, None, None] * u[None]
+                    V[i0:i1] += s[:, None] * np.sign(u[0])[None, :]
             amp[i0:i1] = np.maximum(amp[i0:i1], np.abs(prim + corr)[None, :])
             lab = (tt[i0:i1] >= mv.start) & (tt[i0:i1] < mv.end)
             target[i0:i1][lab] = mv.code
@@ -164,6 +176,10 @@ class SubjectModelV2:
         offset = p.home_offset_sd * rng.standard_normal(6)
         aim = self.leg.pose_batch(Q + noise + tremor + offset)
         F = self.unit.readings(aim, rng, fs, self.push)
+        if trace is not None:       # hidden signals for the oracles (mapping/oracle.py)
+            sat = self.unit.device._intent(aim, self.push)[0]
+            trace.setdefault(block, {}).update(
+                intent=V, planned=U[:, 0], balanced=U[:, 1], aim=aim, pose=sat, limits=self.limits.copy())
         return t0 + tt, F, np.full(n, block, dtype=object), trial, target
 
     def _replace_foot(self, rng) -> None:
@@ -175,7 +191,9 @@ class SubjectModelV2:
                            "lateral_offset": lp.lateral_offset + p.replace_lateral_sd * rng.standard_normal()})
         self.leg = Leg(leg)
 
-    def simulate(self) -> Recording:
+    def simulate(self, trace: dict | None = None) -> Recording:
+        """The protocol as a Recording; ``trace`` (a dict) is filled per block with the hidden
+        per-sample signals (intent, planned u, aimed and device pose; none reaches the file)."""
         p = self.p
         rng = np.random.default_rng([int(p.seed), 2, MODEL_VERSION])
         habits = Habits(**p.habits.to_dict())
@@ -188,7 +206,7 @@ class SubjectModelV2:
                 habits.reach = (np.asarray(habits.reach)
                                 * np.exp(p.session_reach_sd * rng.standard_normal((4, 2)))).tolist()
                 self._replace_foot(rng)
-            part = self._block(block, habits, t0, rng)
+            part = self._block(block, habits, t0, rng, trace)
             parts.append(part)
             t0 = part[0][-1] + BREAK_S
         t, F, b, tr, tg = (np.concatenate([q[k] for q in parts]) for k in range(5))
