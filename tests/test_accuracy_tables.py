@@ -39,8 +39,9 @@ def _folder(cohort: str) -> Path:
     return PACKAGE_DIR / "data" / COHORTS[cohort]
 
 
-def compute(cohort: str, subjects=None) -> dict:
-    """{normalise: {method: {key: {subject: accuracy}}}} over the given subjects."""
+def compute(cohort: str, subjects=None, methods=None) -> dict:
+    """{normalise: {method: {key: {subject: accuracy}}}} over the given subjects (and methods,
+    default every one in MAPPINGS)."""
     from footteleop.device import FootInterface
     from footteleop.mapping import MAPPINGS
     from footteleop.mapping.evaluation import subject_accuracy
@@ -51,7 +52,7 @@ def compute(cohort: str, subjects=None) -> dict:
     for f in sorted(_folder(cohort).glob("subject*.csv")):
         if subjects and f.stem not in subjects:
             continue
-        res, _ = subject_accuracy(read_recording(f), list(MAPPINGS), dev)
+        res, _ = subject_accuracy(read_recording(f), list(methods or MAPPINGS), dev)
         for n, methods in res.items():
             for m, keys in methods.items():
                 for k, v in keys.items():
@@ -168,9 +169,24 @@ def test_decoder_is_not_subject_blind():
 
 
 if __name__ == "__main__":           # regenerate the pins (after a deliberate change)
+    # python tests/test_accuracy_tables.py [v1] [v2] [--methods a,b]: --methods recomputes only
+    # those methods and merges them into the existing pins (the others' figures are kept)
     sys.path.insert(0, str(HERE.parent))
-    new = {c: compute(c) for c in (sys.argv[1:] or COHORTS) if _available(c)}
+    args = sys.argv[1:]
+    only = None
+    if "--methods" in args:
+        k = args.index("--methods")
+        only = args[k + 1].split(",")
+        args = args[:k] + args[k + 2:]
+    new = {c: compute(c, methods=only) for c in (args or COHORTS) if _available(c)}
     doc = json.loads(PINS.read_text()) if PINS.is_file() else {}
+    if only:
+        for c, res in new.items():
+            if doc.get("sha256", {}).get(c) != _sha(c):
+                sys.exit(f"cohort {c}: its CSVs changed since the pins; re-pin every method")
+            for n, methods in res.items():
+                doc[c][n].update(methods)
+            new[c] = doc[c]
     doc.update(new)
     doc.setdefault("sha256", {}).update({c: _sha(c) for c in new})
     PINS.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")

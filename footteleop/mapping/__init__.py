@@ -17,6 +17,7 @@ from ..errors import ModelError
 from .base import Mapping, default_zero_band
 from .ica import ICAMapping
 from .combo import ComboMapping
+from .combo_prior import ComboPriorMapping
 from .kinematic import KinematicMapping
 from .ridge import RidgeMapping
 
@@ -25,6 +26,7 @@ MAPPINGS: dict[str, type[Mapping]] = {
     "ica": ICAMapping,
     "ridge": RidgeMapping,
     "combo": ComboMapping,
+    "combo_prior": ComboPriorMapping,
 }
 #: our mapping, the default everywhere (reports name it)
 DEFAULT_MAPPING = "combo"
@@ -98,4 +100,4 @@ def load_model(path: str | os.PathLike) -> Mapping:
 
 __all__ = ["Mapping", "MAPPINGS", "DEFAULT_MAPPING", "ALIASES", "fit_mapping", "load_model",
            "resolve_name", "mapping_class", "default_zero_band", "KinematicMapping", "ICAMapping",
-           "RidgeMapping", "ComboMapping"]
+           "RidgeMapping", "ComboMapping", "ComboPriorMapping"]

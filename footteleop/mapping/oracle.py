@@ -134,3 +134,44 @@ def oracle_accuracy(rec, device=None, protocol: str = "v2", filtered: bool = Fal
                     res[SETS[b]] = score(D[keep], blk.target[keep], band=band)
             out[n][k] = res
     return out
+
+
+def cohort_oracles(cohort: str = "v2", filtered: bool = False, protocol: str = "v2") -> dict:
+    """{normalise: {oracle: {set: [per-subject fractions]}}} and per-code means over a shipped
+    cohort (``python -m footteleop.mapping.oracle v2 [--filtered]`` prints it)."""
+    from ..device import FootInterface
+    from ..recording import read_recording
+    from ..subjects import cohort_dir
+
+    dev = FootInterface.default()
+    out: dict = {}
+    codes: dict = {}
+    for f in sorted(cohort_dir(cohort).glob("subject*.csv")):
+        rec = read_recording(f)
+        tr = trace_recording(rec)
+        blocks = split_blocks(rec, dev)
+        for n, per in oracle_accuracy(rec, dev, protocol, filtered, False, tr, blocks).items():
+            for k, sets in per.items():
+                for s, v in sets.items():
+                    out.setdefault(n, {}).setdefault(k, {}).setdefault(s, []).append(v)
+        for n, per in oracle_accuracy(rec, dev, protocol, filtered, True, tr, blocks).items():
+            for k, sets in per.items():
+                for c, v in sets["set3"].items():
+                    codes.setdefault(n, {}).setdefault(k, {}).setdefault(c, []).append(v)
+    return {"sets": out, "by_code": codes}
+
+
+if __name__ == "__main__":          # python -m footteleop.mapping.oracle v2 [--filtered]
+    import sys
+
+    args = [a for a in sys.argv[1:] if not a.startswith("--")] or ["v2"]
+    filt = "--filtered" in sys.argv
+    for cohort in args:
+        res = cohort_oracles(cohort, filt)
+        for n, per in res["sets"].items():
+            print(f"\ncohort {cohort}, {n} scales{', MA 9' if filt else ''} (synthetic; mean +- sd, %)")
+            for k, sets in per.items():
+                cells = " | ".join(f"{s} {100 * np.nanmean(v):5.1f} +- {100 * np.nanstd(v, ddof=1):4.1f}"
+                                   for s, v in sets.items() if s != "set3_heldout")
+                by = " ".join(f"{c} {100 * np.nanmean(v):3.0f}" for c, v in res["by_code"][n][k].items())
+                print(f"  {k:9s} {cells}   set3 by diagonal: {by}")
