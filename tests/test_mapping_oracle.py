@@ -95,3 +95,29 @@ def test_combo_prior_fit_step_json(v2rec, tmp_path):
     np.testing.assert_array_equal(back.transform(F), ref)
     v1 = fit_mapping("combo_prior", v2rec.select(block="single1"), DEV)
     assert v1.protocol == "v1" and v1.alpha == 0.0       # nothing to choose a prior on
+
+
+def test_failure_classes_agree_with_the_metric():
+    from footteleop.mapping.oracle import failure_classes
+    from footteleop.metrics import direction_flags
+    from footteleop.mapping.base import default_zero_band
+
+    D = np.array([[-1.0, 1.0, 0.0, 0.0],      # LF: correct
+                  [-1.0, 0.1, 0.0, 0.0],      # x too large for y
+                  [-0.2, 1.0, 0.0, 0.0],      # y too large for x
+                  [-1.0, 1.0, 0.9, 0.8],      # theta spurious (phi not counted)
+                  [1.0, -1.0, 0.0, 0.0],      # the opposite diagonal
+                  [0.0, 0.0, 0.0, 0.0]])      # not moving
+    c = failure_classes(D, "LF")
+    assert c["correct"].tolist() == [1, 0, 0, 0, 0, 0]
+    assert c["first_large"].tolist() == [0, 1, 0, 0, 0, 0]
+    assert c["second_large"].tolist() == [0, 0, 1, 0, 0, 0]
+    assert c["third"].tolist() == [0, 0, 0, 1, 0, 0]
+    assert c["on_wrong"].tolist() == [0, 0, 0, 0, 1, 0]
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-1.2, 1.2, (500, 4))
+    for code in ("LF", "RTD", "BTU"):
+        c = failure_classes(X, code)
+        ok, mv, _ = direction_flags(X, np.array([code] * 500, dtype=object), band=default_zero_band())
+        np.testing.assert_array_equal(c["correct"], ok)
+        np.testing.assert_array_equal(c["moving"], mv)

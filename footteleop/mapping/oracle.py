@@ -136,6 +136,60 @@ def oracle_accuracy(rec, device=None, protocol: str = "v2", filtered: bool = Fal
     return out
 
 
+def failure_classes(D: np.ndarray, code: str, band=None) -> dict:
+    """Why samples D (m, 4) of diagonal ``code`` fail (bool (m,) each): in the rotated plane,
+    ``on_zero`` (the target axis under the band), ``on_wrong`` (its sign wrong), ``first_large``
+    / ``second_large`` (the off-axis component outside the band: that element too large for the
+    other), ``third`` (the third counted DOF outside its band); ``moving``, ``correct`` as the
+    metric's."""
+    from ..directions import intent
+
+    B = default_zero_band() if band is None else np.asarray(band, float)
+    g = intent(code)
+    i, j = np.flatnonzero(g)
+    on = (g[i] * D[:, i] + g[j] * D[:, j]) / np.sqrt(2.0)
+    off = (g[i] * D[:, i] - g[j] * D[:, j]) / np.sqrt(2.0)
+    bij = 0.5 * (B[i] + B[j])
+    k = [d for d in (0, 1, 3) if d not in (i, j)][0]
+    third = (D[:, k] < B[k, 0]) | (D[:, k] > B[k, 1])
+    off_out = (off < bij[0]) | (off > bij[1])
+    on_ok, on_wrong = on > bij[1], on < bij[0]
+    moving = on_ok | on_wrong | off_out | third
+    return {"moving": moving, "correct": on_ok & ~off_out & ~third,
+            "on_zero": moving & ~on_ok & ~on_wrong, "on_wrong": on_wrong,
+            "first_large": off_out & (off > 0), "second_large": off_out & (off < 0), "third": third}
+
+
+def failure_table(method: str = "combo", cohort: str = "v2", subjects=None) -> dict:
+    """{(code | "ALL", phase): {class: count}} of a method fitted per subject (its own protocol),
+    on the held-out diagonals under calibration scales; phase from the oracle trace."""
+    from ..device import FootInterface
+    from ..recording import read_recording
+    from ..subjects import cohort_dir
+    from . import fit_mapping
+
+    dev = FootInterface.default()
+    tab: dict = {}
+    for f in sorted(cohort_dir(cohort).glob("subject*.csv")):
+        if subjects and f.stem not in subjects:
+            continue
+        rec = read_recording(f)
+        ph = phases(trace_recording(rec)["diagonal"])
+        blk = split_blocks(rec, dev)["diagonal"]
+        m = fit_mapping(method, rec, dev)
+        D = apply_scale(m.raw(blk.F, blk.home), m.hi, m.lo)
+        for code in HELD_OUT_DIAGONALS:
+            sel = blk.keep & (blk.target == code)
+            cls = failure_classes(D[sel], code, m.zero_band)
+            for p in ("ramp", "hold", "return"):
+                q = ph[sel] == p
+                for key in ((code, p), ("ALL", p), (code, "all"), ("ALL", "all")):
+                    row = tab.setdefault(key, {})
+                    for c, v in cls.items():
+                        row[c] = row.get(c, 0) + int(v[q].sum())
+    return tab
+
+
 def cohort_oracles(cohort: str = "v2", filtered: bool = False, protocol: str = "v2") -> dict:
     """{normalise: {oracle: {set: [per-subject fractions]}}} and per-code means over a shipped
     cohort (``python -m footteleop.mapping.oracle v2 [--filtered]`` prints it)."""
@@ -161,10 +215,21 @@ def cohort_oracles(cohort: str = "v2", filtered: bool = False, protocol: str = "
     return {"sets": out, "by_code": codes}
 
 
-if __name__ == "__main__":          # python -m footteleop.mapping.oracle v2 [--filtered]
+if __name__ == "__main__":   # python -m footteleop.mapping.oracle v2 [--filtered] | --failures combo v2
     import sys
 
     args = [a for a in sys.argv[1:] if not a.startswith("--")] or ["v2"]
+    if "--failures" in sys.argv:
+        method, cohort = (args + ["v2"])[:2] if len(args) > 1 else ("combo", args[0])
+        tab = failure_table(method, cohort)
+        cls = ("on_zero", "on_wrong", "first_large", "second_large", "third")
+        print(f"{method} on cohort {cohort}, held-out diagonals, calibration scales (synthetic); "
+              "% of moving samples:\ncode  phase   moving  correct " + " ".join(cls))
+        for (code, p), row in sorted(tab.items(), key=lambda kv: (kv[0][0] != "ALL", kv[0])):
+            n = max(row["moving"], 1)
+            print(f"{code:5s} {p:6s} {row['moving']:7d} {100 * row['correct'] / n:7.1f} "
+                  + " ".join(f"{100 * row[c] / n:{len(c)}.1f}" for c in cls))
+        sys.exit(0)
     filt = "--filtered" in sys.argv
     for cohort in args:
         res = cohort_oracles(cohort, filt)
