@@ -110,7 +110,7 @@ def test_save_load_round_trip_identical(coupled, tmp_path):
         path = m.save(tmp_path / f"{name}.json")
         back = load_model(path)
         assert back.name == name
-        if name == "combo":     # hstack'ed feature blocks: BLAS summation order may differ
+        if name in ("combo", "combo_prior"):   # hstack'ed feature blocks: BLAS order may differ
             np.testing.assert_allclose(back.transform(F), m.transform(F), rtol=0, atol=1e-12)
         else:
             np.testing.assert_array_equal(back.transform(F), m.transform(F))

@@ -92,7 +92,7 @@ def test_combo_prior_fit_step_json(v2rec, tmp_path):
     np.testing.assert_allclose(np.array([m.step(f) for f in F]), ref, rtol=0, atol=1e-12)
     assert np.allclose(m.step(m.home), 0.0, atol=1e-12)
     back = load_model(m.save(tmp_path / "cp.json"))
-    np.testing.assert_array_equal(back.transform(F), ref)
+    np.testing.assert_allclose(back.transform(F), ref, rtol=0, atol=1e-12)   # BLAS order
     v1 = fit_mapping("combo_prior", v2rec.select(block="single1"), DEV)
     assert v1.protocol == "v1" and v1.alpha == 0.0       # nothing to choose a prior on
 
