@@ -74,11 +74,14 @@ def prior_one(d: list, rho: float, alpha: float) -> list:
     """The same on one sample, a list of 4 floats (the 1 kHz path)."""
     if alpha == 0.0:
         return d
-    a = [abs(d[0]), abs(d[1]), abs(d[3])]
-    # stable descending order, as np.argsort(-a, kind="stable")
-    order = sorted(range(3), key=lambda k: -a[k])
-    i, j = PLANE[order[0]], PLANE[order[1]]
-    ai, aj = abs(d[i]), abs(d[j])
+    x, y, th = abs(d[0]), abs(d[1]), abs(d[3])
+    # the two largest, ties to the lower DOF index (as np.argsort(-a, kind="stable"))
+    if x >= y and x >= th:
+        i, ai, j, aj = (0, x, 1, y) if y >= th else (0, x, 3, th)
+    elif y >= th:
+        i, ai, j, aj = (1, y, 0, x) if x >= th else (1, y, 3, th)
+    else:
+        i, ai, j, aj = (3, th, 0, x) if x >= y else (3, th, 1, y)
     if ai <= 0.0:
         return d
     t = min(max((aj / ai - rho) / WIDTH, 0.0), 1.0)
