@@ -148,10 +148,12 @@ TELEOP = Table({
         "tip_margin_mm": _num(0.0, 1e3, lo_open=True, unit="mm"),
         "roll_margin_deg": _num(0.0, 360.0, lo_open=True, unit="deg"),
     }),
-    # every hold brakes to rest with this profile (trajectory/brake.py)
+    # every hold brakes the joints to rest within the arm's ratings (trajectory/brake.py,
+    # safety/ratings.py); values above the ratings are refused when the pipeline is built
     "stop": Table({
-        "a_max": Vec(4, Num(0.0, 1e7, lo_open=True, unit="deg/s^2 | m/s^2")),
-        "j_max": Vec(4, Num(0.0, 1e9, lo_open=True, unit="deg/s^3 | m/s^3")),
+        "rating_fraction": _num(0.0, 1.0, lo_open=True, unit="x the rated acceleration, jerk"),
+        "joint_a_max": Vec(None, Num(0.0, 1e4, lo_open=True, unit="rad/s^2"), max_n=16),
+        "joint_j_max": Vec(None, Num(0.0, 1e7, lo_open=True, unit="rad/s^3"), max_n=16),
     }),
     # where the arm cannot follow (teleop/saturation.py)
     "saturation": Table({

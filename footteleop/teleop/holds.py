@@ -3,14 +3,17 @@
 ``HoldStage`` sits between the command and the IK of :class:`~footteleop.teleop.Pipeline`:
 
 * **Any hold** (``disengaged``, ``input_loss``, ``fault``, ``deadman``, or a monitor trip)
-  replaces the smoother's step by the brake (footteleop.trajectory.brake: Ruckig's velocity
-  interface to v = 0 within the ``[stop]`` limits of robots/teleop.toml, ~20-40 ms, <= 2 mm at
-  the tip from the fastest allowed speed). A brake that started runs to rest even if the hold
-  lifts meanwhile (then the smoother resumes from rest, within its operating limits).
+  replaces the smoother and the IK by the joint brake (footteleop.trajectory.brake): the joint
+  command continues along its current velocity v0, scaled down to rest by one common profile
+  within the arm's rated joint acceleration and jerk (footteleop.safety.ratings, robots/teleop.toml
+  ``[stop]``). The RCM coordinates r, dr reported meanwhile are those the arm achieves (FK of the
+  command), and ``rcm_error`` is measured at the braked command. A brake that started runs to
+  rest even if the hold lifts meanwhile; at rest the smoother is reset there (zero velocity), so
+  it resumes from where the arm stopped, within its operating limits.
 * **At rest and held, the joints are frozen**: the IK is not stepped at all (dq = 0 exactly), so
   its posture and limit terms cannot move the arm in the nullspace of the held RCM target.
-* While held, the command law's output is kept at the smoother's (braked) position, so the
-  re-latch at engage starts from where the arm stopped, not from the pre-hold target.
+* While held (except ``fault``), the command law's output is kept at the achieved position, so
+  the re-latch at engage starts from where the arm stopped, not from the pre-hold target.
 * **The monitor** (footteleop.safety.monitor) checks every joint command against the URDF's own
   limits last; a breach keeps the last safe q, resets the smoother there at rest, opens the
   clutch, and the pipeline reports ``reason = "monitor"`` until the operator re-engages.
@@ -18,12 +21,16 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pinocchio as pin
 
 from ..safety import JointMonitor, urdf_joint_limits
 from ..errors import RobotError
 from ..safety.limits import JointLimits, arm_urdf
-from ..trajectory.brake import Brake
+from ..safety.ratings import joint_ratings
+from ..trajectory.brake import JointBrake
 
 
 class HoldStage:
@@ -33,7 +40,6 @@ class HoldStage:
 
     def __init__(self, pipeline, config="teleop.toml", urdf=None):
         self.p = pipeline
-        self.brake = Brake.from_config(config, 4, pipeline.dt)
         arm = pipeline.arm
         names = [arm.model.names[j] for j in range(1, arm.model.njoints)]
         try:
@@ -45,50 +51,89 @@ class HoldStage:
             # UR5): the limits Pinocchio parsed from it, unscaled (still not the IK's copies)
             self.limits = JointLimits(tuple(names), arm.q_min.copy(), arm.q_max.copy(),
                                       arm.v_max.copy(), f"{arm.robot_source} (as parsed)")
+        nq = arm.model.nq
+        self.ratings = joint_ratings(getattr(arm, "robot", ""), nq)
+        self.brake = JointBrake.from_config(config, self.ratings, pipeline.dt)
         self.monitor = JointMonitor(self.limits, pipeline.dt, pipeline.ik.q)
+        # the last two joint command steps (q_k - q_k-1, q_k-1 - q_k-2): the brake's v0, a0
+        self._dq1 = np.zeros(nq)
+        self._dq2 = np.zeros(nq)
+        self._data = arm.model.createData()
+        self._frame = pipeline.ik.ik.frame
+        self._c = np.asarray(arm.trocar, float)
+        self._zero = [0.0] * 4
         self.braking = False
+        self.synced = True          # the smoother is at rest at the achieved pose
         self.last_frozen = True
         self.frozen_cycles = 0
+        self.brake_cycles = 0
         self.brakes = 0
 
     # ---------------------------------------------------------------- per cycle
     def holding(self, co) -> bool:
         """True when this cycle brakes (a hold, or a brake still running). Called first each
-        cycle: resets :attr:`last_frozen` (True after a cycle that froze the joints)."""
+        cycle: records the last command step and resets :attr:`last_frozen`."""
         self.last_frozen = False
-        return co.hold or self.monitor.tripped or self.braking
+        d = self._dq2
+        self._dq2 = self._dq1
+        d[:] = self.p.ik.dq
+        self._dq1 = d
+        if co.hold or self.monitor.tripped or self.braking:
+            return True
+        self.synced = False           # driving: the arm moves away from the last synced pose
+        return False
 
     def brake_step(self, co) -> bool:
-        """One braking cycle; returns True when the IK is to be frozen (held and at rest)."""
+        """One held or braking cycle: the joint brake writes the IK's q and dq, the IK is not
+        stepped (returns True). Frozen (dq = 0 exactly) once held and at rest."""
         p = self.p
+        ik = p.ik
         tr = p.trajectory
-        was_rest = self.at_rest_now()
-        if not self.braking and not was_rest:
-            self.brakes += 1
-        rest = self.brake.step(tr.smoother)
-        pos, vel, acc = tr.smoother._state
-        tr.position[:] = pos
-        tr.velocity[:] = vel
-        tr.acceleration[:] = acc
-        self.braking = not rest
         held = co.hold or self.monitor.tripped
+        if not self.braking and self.brake.start(ik.q, self._dq1, self._dq2):
+            self.braking = True
+            self.brakes += 1
+        if self.braking:
+            ik.dq[:] = ik.q
+            self.braking = not self.brake.step(ik.q)
+            np.subtract(ik.q, ik.dq, out=ik.dq)
+            self.brake_cycles += 1
+            self.synced = False
+            frozen = False
+        else:
+            ik.dq[:] = 0.0
+            frozen = held
+            if frozen:
+                self.frozen_cycles += 1
+        if not self.synced:           # moved (or the hold began): r from where the arm is
+            r, ik.rcm_error = self.achieved(ik.q)
+            np.subtract(r, tr.position, out=tr.velocity)
+            tr.velocity /= p.dt
+            tr.position[:] = r
+            tr.acceleration[:] = 0.0
+            if not self.braking:      # at rest: the smoother resumes from here
+                tr.velocity[:] = 0.0
+                tr.smoother.reset(r, self._zero, self._zero)
+                self.synced = True
         if held and (co.reason != "fault" or self.monitor.tripped):
             law = p.command.law
             # the re-latch at engage takes law.r as r0: where the arm stopped (a fault hold
             # resumes with its references kept, docs/teleop.md, so its law.r stays)
             np.minimum(np.maximum(tr.position, law.lo), law.hi, out=law.r)
-        # at rest since the last cycle: the IK would only move in the nullspace (posture,
-        # limit terms) or converge on an unchanged target: freeze it
-        frozen = held and was_rest
-        if frozen:
-            p.ik.dq[:] = 0.0
-            self.frozen_cycles += 1
         self.last_frozen = frozen
-        return frozen
+        return True
+
+    def achieved(self, q) -> tuple[np.ndarray, float]:
+        """(r (4,), rcm_error m) of the tool at q: its RCM coordinates and the distance from the
+        trocar c to the shaft line, |w_xy| with w = R^T (c - t) (the IK's RCM rows)."""
+        m = self.p.ik.ik.model
+        pin.framesForwardKinematics(m, self._data, q)
+        M = self._data.oMf[self._frame]
+        w = M.rotation.T @ (self._c - M.translation)
+        return self.p.ik.ik.rcm.from_pose(M), math.hypot(w[0], w[1])
 
     def at_rest_now(self) -> bool:
-        _, v, a = self.p.trajectory.smoother._state
-        return not any(v) and not any(a)
+        return not self.braking and not self._dq1.any()
 
     def check(self) -> str | None:
         """The monitor on the IK's q (in place); on a new breach: hold (see the docstring)."""
@@ -104,6 +149,8 @@ class HoldStage:
             p.trajectory.position[:] = r
             p.trajectory.velocity[:] = 0.0
             self.braking = False
+            self.brake.active = False
+            self.synced = True
         return why
 
     # ---------------------------------------------------------------- clutch
@@ -129,5 +176,6 @@ class HoldStage:
 
     def report(self) -> dict:
         return {**self.monitor.report(), "brakes": int(self.brakes),
-                "frozen_cycles": int(self.frozen_cycles),
-                "stop_a_max": self.brake.a_stop.tolist(), "stop_j_max": self.brake.j_stop.tolist()}
+                "frozen_cycles": int(self.frozen_cycles), "brake_cycles": int(self.brake_cycles),
+                "stop_joint_a_max": self.brake.a_max.tolist(),
+                "stop_joint_j_max": self.brake.j_max.tolist(), "stop_ratings": self.ratings.source}

@@ -1,25 +1,37 @@
-"""``Brake``: the stop profile of every hold, to zero velocity within the stop limits (Ruckig).
+"""``JointBrake``: the stop profile of every hold, in joint space within the arm's ratings.
 
-A hold (deadman, input loss, guard fault, operator, safety monitor) must stop the tip where it
-is, not where the last command pointed: the normal smoother (smoother.py) would carry on to its
-position target at its operating limits (tens of mm from full speed). The brake instead runs
-Ruckig's *velocity* interface towards ``v = 0, a = 0`` per RCM coordinate, starting from the
-smoother's current state (position, velocity, acceleration), with its own limits ``a_stop``,
-``j_stop`` (robots/teleop.toml ``[stop]``). Per coordinate, from speed v0 at zero acceleration
-with v0 >= a^2 / j (a jerk ramp, constant deceleration, a jerk ramp back to 0):
+A hold (deadman, input loss, guard fault, operator, safety monitor) must stop the arm where it
+is, and a real arm refuses a joint command whose acceleration or jerk leaves its ratings (the
+Panda's FCI aborts the motion: footteleop/safety/ratings.py). So the brake works on the joint
+command itself. At the hold, from the last two command steps (dt the control period):
 
-    t_stop = v0 / a + a / j                         (s)
-    d_stop = v0 (v0 / (2 a) + a / (2 j))            (rad or m)
+    v0 = (q_k - q_k-1) / dt                 (nq,) rad/s, the joint velocity
+    a0 = (q_k - 2 q_k-1 + q_k-2) / dt^2     (nq,) rad/s^2
 
-With the shipped limits (pan, tilt 30 deg/s at 3000 deg/s^2 and 3e5 deg/s^3; insertion 50 mm/s
-at 2.5 m/s^2 and 250 m/s^3; roll 90 deg/s at 3000 deg/s^2): pan/tilt stop in 20 ms over 0.30 deg
-(1.05 mm at the tip at 0.2 m insertion), insertion in 30 ms over 0.75 mm, roll in 40 ms (roll
-turns the shaft about its own axis: the tip does not move). All at once, the tip moves at most
-~1.6 mm (the three displacements are orthogonal). Tested in tests/test_holds.py.
+the command continues along v0 with one common speed scale s(t), s(0) = 1 down to s(T) = 0:
 
-Each call is one control cycle; it writes the new state back into the smoother
-(``Smoother.reset``), so the smoother resumes from rest when the hold lifts, with no jump. A
-Ruckig error (it cannot happen with finite states and positive limits) stops at once.
+    q(t) = q_k + sigma(t) v0,   sigma(t) = int_0^t s,   dq/dt = s v0,   d2q/dt2 = s' v0
+
+so every joint stops at the same instant T (time-synchronised), the joint-space direction is
+kept (the RCM task is met to first order along v0: J_rcm v0 ~ 0 while driving, the deviation is
+second order, ~ v0^T H v0 sigma^2 / 2), and per joint |d2q_i/dt2| = |s'| |v0_i| <= A_i and
+|d3q_i/dt3| = |s''| |v0_i| <= J_i hold exactly when the scalar profile keeps
+
+    |s'| <= A_s = min_i A_i / |v0_i|,    |s''| <= J_s = min_i J_i / |v0_i|
+
+(A_i, J_i: the ratings times ``[stop] rating_fraction``, or ``[stop] joint_a_max``, ``joint_j_max``
+of robots/teleop.toml, never above the ratings). s' starts at a0's share along v0,
+a0.v0 / |v0|^2 (clipped to +-A_s); the part of a0 across v0 is dropped (a one-cycle jerk of at
+most |a0_perp| / dt: a0 is that of normal driving, ~1-3 rad/s^2). The scalar profile is
+Ruckig's velocity interface (1 DOF) from s = 1, s' = a0's share to s = 0, s' = 0. From s' = 0:
+
+    T = 1 / A_s + A_s / J_s               (s; 2 / sqrt(J_s) when A_s^2 > J_s)
+    sigma_T = 1 / (2 A_s) + A_s / (2 J_s)  (s; the tip travels ~ |v_tip| sigma_T)
+
+Each :meth:`step` is one control cycle. The joint command's second and third differences are
+those of samples of a profile within A_s, J_s, so the discrete acceleration and jerk stay within
+the limits too (tested in tests/test_holds.py). A Ruckig error (it cannot happen with finite
+states and positive limits) stops at once.
 """
 
 from __future__ import annotations
@@ -27,103 +39,146 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig, RuckigError, Synchronization
+from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig, RuckigError
 
 from ..config import load_toml
 from ..errors import ConfigError
 from ..paths import robot_file
 
-#: pan, tilt, roll in deg (config units), insertion in m
-_CONV = np.array([math.pi / 180, math.pi / 180, 1.0, math.pi / 180])
-DEFAULT_A_STOP = np.array([3000.0, 3000.0, 2.5, 3000.0]) * _CONV      # rad/s^2, m/s^2
-DEFAULT_J_STOP = np.array([3.0e5, 3.0e5, 250.0, 3.0e5]) * _CONV       # rad/s^3, m/s^3
-
 
 def stop_time(v0, a, j) -> np.ndarray:
-    """t_stop (s) from speed |v0| at zero acceleration (formula in the module docstring; for
-    v0 < a^2 / j the profile never reaches a: t = 2 sqrt(v0 / j))."""
+    """T (s) of a jerk-limited stop from speed |v0| at zero acceleration (max acceleration a,
+    jerk j): v0 / a + a / j, or 2 sqrt(v0 / j) when v0 < a^2 / j (the profile never reaches a)."""
     v0, a, j = (np.abs(np.asarray(x, float)) for x in (v0, a, j))
     return np.where(v0 >= a * a / j, v0 / a + a / j, 2.0 * np.sqrt(v0 / j))
 
 
 def stop_distance(v0, a, j) -> np.ndarray:
-    """d_stop (rad or m) from speed |v0| at zero acceleration (module docstring)."""
+    """Distance of that stop: v0 (v0 / (2 a) + a / (2 j)), or v0 sqrt(v0 / j)."""
     v0, a, j = (np.abs(np.asarray(x, float)) for x in (v0, a, j))
     return np.where(v0 >= a * a / j, v0 * (v0 / (2 * a) + a / (2 * j)), v0 * np.sqrt(v0 / j))
 
 
-class Brake:
-    """Jerk-limited stop to rest, one :meth:`step` per control cycle while a hold lasts.
+def scale_limits(v0, a_max, j_max) -> tuple[float, float]:
+    """(A_s, J_s) of the speed scale for the joint velocity ``v0``: min_i a_i/|v0_i|, min_i
+    j_i/|v0_i| over the moving joints (inf when none moves)."""
+    v = np.abs(np.asarray(v0, float))
+    m = v > 0
+    if not m.any():
+        return math.inf, math.inf
+    return float((np.asarray(a_max)[m] / v[m]).min()), float((np.asarray(j_max)[m] / v[m]).min())
 
-    dofs, dt (s); a_stop, j_stop: (dofs,) stop deceleration and jerk (rad/s^2, m/s^2 / per s^3).
-    ``step(smoother) -> bool``: advance the smoother's state one cycle toward rest; True once
-    at rest (velocity and acceleration exactly 0: the position no longer changes).
+
+class JointBrake:
+    """Time-synchronised stop of the joint command within per-joint acceleration and jerk limits.
+
+    a_max, j_max: (nq,) rad/s^2, rad/s^3; dt: control period (s). :meth:`start` from the last
+    three commands' steps, then :meth:`step` once per cycle until it returns True (at rest).
     """
 
-    def __init__(self, dofs: int = 4, dt: float = 1e-3, a_stop=DEFAULT_A_STOP,
-                 j_stop=DEFAULT_J_STOP):
-        self.dofs, self.dt = int(dofs), float(dt)
-        lim = {}
-        for name, v in (("a_stop", a_stop), ("j_stop", j_stop)):
-            a = np.broadcast_to(np.asarray(v, float), (self.dofs,)).copy()
-            if not np.all(np.isfinite(a)) or np.any(a <= 0):
-                raise ConfigError(f"Brake: {name} must be {self.dofs} positive finite numbers, "
-                                  f"got {v!r}")
-            lim[name] = a
-        self.a_stop, self.j_stop = lim["a_stop"], lim["j_stop"]
-        self._otg = Ruckig(self.dofs, self.dt)
-        self._inp = InputParameter(self.dofs)
-        self._out = OutputParameter(self.dofs)
+    def __init__(self, a_max, j_max, dt: float = 1e-3, source: str = ""):
+        a = np.asarray(a_max, float).copy()
+        j = np.asarray(j_max, float).copy()
+        if a.ndim != 1 or a.shape != j.shape or not (np.all(np.isfinite(a)) and np.all(np.isfinite(j))
+                                                     and np.all(a > 0) and np.all(j > 0)):
+            raise ConfigError(f"JointBrake: a_max, j_max must be equal-length lists of positive "
+                              f"finite numbers, got {a_max!r}, {j_max!r}")
+        self.a_max, self.j_max, self.dt = a, j, float(dt)
+        self.source = source
+        self._otg = Ruckig(1, self.dt)
+        self._inp = InputParameter(1)
+        self._out = OutputParameter(1)
         inp = self._inp
         inp.control_interface = ControlInterface.Velocity
-        inp.synchronization = Synchronization.No
-        inp.max_velocity = [1e6] * self.dofs          # not used by the velocity interface
-        inp.max_acceleration = self.a_stop.tolist()
-        inp.max_jerk = self.j_stop.tolist()
-        inp.target_velocity = [0.0] * self.dofs
-        inp.target_acceleration = [0.0] * self.dofs
-        self._zero = [0.0] * self.dofs
+        inp.max_velocity = [1e6]                    # not used by the velocity interface
+        inp.target_velocity = [0.0]
+        inp.target_acceleration = [0.0]
+        self.q0 = np.zeros(len(a))
+        self.v0 = np.zeros(len(a))
+        self.a_s = self.j_s = math.inf
+        self.active = False
         self.errors = 0
 
     @classmethod
-    def from_config(cls, config="teleop.toml", dofs: int = 4, dt: float = 1e-3) -> "Brake":
-        """From robots/teleop.toml ``[stop]`` (``a_max``, ``j_max`` in deg/s^2, m/s^2, deg/s^2
-        order pan, tilt, insertion, roll; per s^3 for jerk); defaults when absent."""
-        p = robot_file(str(config))
-        t = load_toml(p).get("stop", {})
-        out = {}
-        for key, default in (("a_max", DEFAULT_A_STOP), ("j_max", DEFAULT_J_STOP)):
-            if key in t:
-                try:
-                    v = np.asarray(t[key], float)
-                except (TypeError, ValueError):
-                    raise ConfigError(f"{p} [stop]: {key} must be 4 numbers, got {t[key]!r}") from None
-                if v.shape != (4,) or not np.all(np.isfinite(v)) or np.any(v <= 0):
-                    raise ConfigError(f"{p} [stop]: {key} must be 4 positive finite numbers "
-                                      f"(pan, tilt, insertion, roll), got {t[key]!r}")
-                out[key] = v * _CONV
-            else:
-                out[key] = default
-        return cls(dofs, dt, out["a_max"], out["j_max"])
+    def from_config(cls, config, ratings, dt: float = 1e-3) -> "JointBrake":
+        """From robots/teleop.toml ``[stop]`` and the arm's :class:`~footteleop.safety.ratings.
+        JointRatings`: ``rating_fraction`` (default 1) x the ratings, or explicit
+        ``joint_a_max`` / ``joint_j_max`` (rad/s^2, rad/s^3, one per joint), which may not
+        exceed the ratings (ConfigError naming the file, the key and the joint)."""
+        from ..schemas import TELEOP
 
-    def step(self, smoother) -> bool:
-        p, v, a = smoother._state
-        if not any(v) and not any(a):
+        p = robot_file(str(config))
+        t = load_toml(p, TELEOP).get("stop", {})
+        n = len(ratings.acceleration)
+        frac = float(t.get("rating_fraction", 1.0))
+        lim = {}
+        for key, rated, unit in (("joint_a_max", ratings.acceleration, "rad/s^2"),
+                                 ("joint_j_max", ratings.jerk, "rad/s^3")):
+            if key not in t:
+                lim[key] = rated * frac
+                continue
+            v = np.asarray(t[key], float)
+            if v.shape != (n,):
+                raise ConfigError(f"{p} [stop]: {key} has {v.size} values, the arm has {n} "
+                                  f"joints")
+            over = np.nonzero(v > rated)[0]
+            if len(over) and not ratings.assumed:
+                i = int(over[0])
+                raise ConfigError(f"{p} [stop]: {key} asks {v[i]:g} {unit} of joint {i + 1}, "
+                                  f"above its rating {rated[i]:g} ({ratings.source}); lower it")
+            lim[key] = v
+        return cls(lim["joint_a_max"], lim["joint_j_max"], dt, ratings.source)
+
+    def start(self, q, dq1, dq2) -> bool:
+        """Begin a stop at the command ``q`` (nq,) rad whose last two steps were ``dq1`` =
+        q_k - q_k-1 and ``dq2`` = q_k-1 - q_k-2 (rad). False (nothing to do) when dq1 = 0."""
+        dt = self.dt
+        v0 = np.asarray(dq1, float) / dt
+        if not v0.any():
+            self.active = False
+            return False
+        a0 = (np.asarray(dq1, float) - np.asarray(dq2, float)) / (dt * dt)
+        a_s, j_s = scale_limits(v0, self.a_max, self.j_max)
+        s_acc = float(a0 @ v0) / float(v0 @ v0)
+        s_acc = min(max(s_acc, -a_s), a_s)
+        self.q0[:] = q
+        self.v0[:] = v0
+        self.a_s, self.j_s = a_s, j_s
+        inp = self._inp
+        inp.current_position = [0.0]
+        inp.current_velocity = [1.0]
+        inp.current_acceleration = [s_acc]
+        inp.max_acceleration = [a_s]
+        inp.max_jerk = [j_s]
+        self.active = True
+        return True
+
+    def step(self, q_out: np.ndarray) -> bool:
+        """Write the next command into ``q_out`` (nq,); True once at rest (velocity exactly 0:
+        the command no longer changes)."""
+        if not self.active:
             return True
         inp, out = self._inp, self._out
-        inp.current_position = list(p)
-        inp.current_velocity = list(v)
-        inp.current_acceleration = list(a)
         try:
             res = self._otg.update(inp, out)
         except RuckigError:
             res = Result.Error
         if int(res) < 0:                       # cannot happen with finite states: stop at once
             self.errors += 1
-            smoother.reset(p, self._zero, self._zero)
+            self.active = False
             return True
-        if res == Result.Finished:             # at rest within this cycle: exactly zero
-            smoother.reset(out.new_position, self._zero, self._zero)
+        sigma = out.new_position[0]
+        np.multiply(self.v0, sigma, out=q_out)
+        q_out += self.q0
+        if res == Result.Finished:             # at rest within this cycle
+            self.active = False
             return True
-        smoother.reset(out.new_position, out.new_velocity, out.new_acceleration)
+        inp.current_position = out.new_position
+        inp.current_velocity = out.new_velocity
+        inp.current_acceleration = out.new_acceleration
         return False
+
+    def predicted(self) -> tuple[float, float]:
+        """(T, sigma_T) in s of the current stop from s' = 0 (module docstring)."""
+        return (float(stop_time(1.0, self.a_s, self.j_s)),
+                float(stop_distance(1.0, self.a_s, self.j_s)))
