@@ -33,6 +33,14 @@ from ..safety.ratings import joint_ratings
 from ..trajectory.brake import JointBrake
 
 
+#: share of the joint acceleration and jerk limits the brake leaves to its RCM correction
+RCM_RESERVE = 0.05
+#: share of the jerk limits the brake leaves unused: the step into the brake joins the driving
+#: command's last second difference to the profile's first samples (measured: up to 1.005 x the
+#: rating with no reserve, 0.94 with 0.1; docs/teleop.md "Holds")
+JERK_RESERVE = 0.15
+
+
 class HoldStage:
     """Brake, freeze and monitor for one pipeline (``pipeline``: its trajectory, ik, command,
     windup and arm are used). ``config``: the teleop TOML ([stop]); ``urdf``: the URDF the
@@ -60,7 +68,11 @@ class HoldStage:
         self._dq2 = np.zeros(nq)
         self._data = arm.model.createData()
         self._frame = pipeline.ik.ik.frame
-        self._c = np.asarray(arm.trocar, float)
+        self._trocar = np.asarray(arm.trocar, float)
+        self._qb = np.zeros(nq)     # the brake's straight line, and the RCM correction on it
+        self._c = np.zeros(nq)
+        self._c1 = np.zeros(nq)
+        self._corr_for = 0
         self._zero = [0.0] * 4
         self.braking = False
         self.synced = True          # the smoother is at rest at the achieved pose
@@ -90,13 +102,17 @@ class HoldStage:
         ik = p.ik
         tr = p.trajectory
         held = co.hold or self.monitor.tripped
-        if not self.braking and self.brake.start(ik.q, self._dq1, self._dq2):
+        if not self.braking and self.brake.start(ik.q, self._dq1, self._dq2, RCM_RESERVE,
+                                                    JERK_RESERVE):
             self.braking = True
             self.brakes += 1
         if self.braking:
-            ik.dq[:] = ik.q
-            self.braking = not self.brake.step(ik.q)
-            np.subtract(ik.q, ik.dq, out=ik.dq)
+            if self.brakes != self._corr_for:        # a new stop: no correction yet
+                self._corr_for = self.brakes
+                self._c[:] = 0.0
+                self._c1[:] = 0.0
+            self.braking = not self.brake.step(self._qb)
+            self._correct(ik.q, self._dq1)         # writes ik.q (the command) and ik.dq
             self.brake_cycles += 1
             self.synced = False
             frozen = False
@@ -123,13 +139,55 @@ class HoldStage:
         self.last_frozen = frozen
         return True
 
+    def _correct(self, q, dq1) -> None:
+        """The command of this braking cycle: the brake's straight line q_b plus an RCM
+        correction c, q = q_b + c, in place of ``q`` (q_k, the last command; dq1 = q_k - q_k-1).
+
+        c is one Gauss-Newton step per cycle on the IK's two RCM rows, c <- c + M^+ w_xy with
+        w = R^T (trocar - tip) and M = (J_v + w x J_w)_xy at q_b + c (min-norm, M^+ = M^T (M
+        M^T)^-1): it removes the second-order deviation of the straight line. Its share of the
+        joint acceleration is clipped so that (q_new - 2 q_k + q_k-1) / dt^2 stays within the
+        limits per joint: the brake uses 1 - RCM_RESERVE of them, the correction the rest (a
+        correction that needs more lags, never the limit)."""
+        c, c1 = self._c, self._c1
+        m, d = self.p.ik.ik.model, self._data
+        x = self._qb + c
+        pin.computeJointJacobians(m, d, x)
+        M = pin.updateFramePlacement(m, d, self._frame)
+        R, t = M.rotation, M.translation
+        w = R.T @ (self._trocar - t)
+        J = pin.getFrameJacobian(m, d, self._frame, pin.LOCAL)
+        Jv, Jw = J[:3], J[3:]
+        rows = np.empty((2, len(q)))
+        rows[0] = Jv[0] + w[2] * Jw[1] - w[1] * Jw[2]
+        rows[1] = Jv[1] + w[0] * Jw[2] - w[2] * Jw[0]
+        A = rows @ rows.T + 1e-12 * np.eye(2)
+        c_full = c + rows.T @ np.linalg.solve(A, w[:2])
+        c_lin = 2.0 * c - c1                           # the correction's velocity kept
+        # q_new = q_b + c_lin + lam (c_full - c_lin), lam in [0, 1], within the limits
+        base = self._qb + c_lin - 2.0 * q + (q - dq1)  # its second difference (rad)
+        dc = c_full - c_lin
+        lim = self.brake.a_max * (self.p.dt * self.p.dt)
+        lam = 1.0
+        for b_, e_, l_ in zip(base.tolist(), dc.tolist(), lim.tolist()):
+            if e_ > 0.0 and b_ + lam * e_ > l_:
+                lam = max(0.0, (l_ - b_) / e_)
+            elif e_ < 0.0 and b_ + lam * e_ < -l_:
+                lam = max(0.0, (-l_ - b_) / e_)
+        c_new = c_lin + lam * dc
+        c1[:] = c
+        c[:] = c_new
+        dq = self.p.ik.dq
+        np.subtract(self._qb + c_new, q, out=dq)
+        q += dq
+
     def achieved(self, q) -> tuple[np.ndarray, float]:
         """(r (4,), rcm_error m) of the tool at q: its RCM coordinates and the distance from the
         trocar c to the shaft line, |w_xy| with w = R^T (c - t) (the IK's RCM rows)."""
         m = self.p.ik.ik.model
         pin.framesForwardKinematics(m, self._data, q)
         M = self._data.oMf[self._frame]
-        w = M.rotation.T @ (self._c - M.translation)
+        w = M.rotation.T @ (self._trocar - M.translation)
         return self.p.ik.ik.rcm.from_pose(M), math.hypot(w[0], w[1])
 
     def at_rest_now(self) -> bool:

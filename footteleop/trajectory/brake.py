@@ -129,16 +129,19 @@ class JointBrake:
             lim[key] = v
         return cls(lim["joint_a_max"], lim["joint_j_max"], dt, ratings.source)
 
-    def start(self, q, dq1, dq2) -> bool:
+    def start(self, q, dq1, dq2, reserve: float = 0.0, jerk_reserve: float | None = None) -> bool:
         """Begin a stop at the command ``q`` (nq,) rad whose last two steps were ``dq1`` =
-        q_k - q_k-1 and ``dq2`` = q_k-1 - q_k-2 (rad). False (nothing to do) when dq1 = 0."""
+        q_k - q_k-1 and ``dq2`` = q_k-1 - q_k-2 (rad). False (nothing to do) when dq1 = 0.
+        ``reserve``, ``jerk_reserve`` (default: ``reserve``): shares of the acceleration and
+        jerk limits left unused (for a correction on top, teleop/holds.py)."""
+        jr = reserve if jerk_reserve is None else jerk_reserve
         dt = self.dt
         v0 = np.asarray(dq1, float) / dt
         if not v0.any():
             self.active = False
             return False
         a0 = (np.asarray(dq1, float) - np.asarray(dq2, float)) / (dt * dt)
-        a_s, j_s = scale_limits(v0, self.a_max, self.j_max)
+        a_s, j_s = scale_limits(v0, self.a_max * (1.0 - reserve), self.j_max * (1.0 - jr))
         s_acc = float(a0 @ v0) / float(v0 @ v0)
         s_acc = min(max(s_acc, -a_s), a_s)
         self.q0[:] = q
