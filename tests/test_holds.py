@@ -172,7 +172,7 @@ def test_every_hold_stops_within_the_ratings_keeps_the_rcm_then_freezes(parts, k
     Q, k_hold, k_rest, p = stop_run(parts, kind, roll)
     f = stop_figures(Q, k_hold, k_rest, p)
     print(f"\n{kind}{' +roll' if roll else ''}: stop {f['t_ms']:.0f} ms, tip {f['tip_mm']:.2f} mm, "
-          f"RCM <= {f["rcm_mm"] * 1e3:.2f} um, peak joint acceleration {f['acc_ratio']:.2f} x rating, "
+          f"RCM <= {f['rcm_mm'] * 1e3:.2f} um, peak joint acceleration {f['acc_ratio']:.2f} x rating, "
           f"jerk {f['jerk_ratio']:.2f} x rating, drift after rest {f['drift_rad']:.1e} rad")
     assert f["acc_ratio"] <= 1.0 + 1e-6        # the Panda's rated joint acceleration, every joint
     assert f["jerk_ratio"] <= 1.0 + 1e-6       # ... and jerk (measured <= 0.90: not by construction)
