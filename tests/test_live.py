@@ -48,6 +48,36 @@ def make_pipeline(dev, scene):
     return Pipeline(theoretical_kinematic(dev), device=dev, scene=scene, sample_hz=1000.0)
 
 
+class HoldTrace(Trace):
+    """Trace plus, per cycle, the pipeline's own joint command (before the loop's slew), its
+    RCM coordinates r, whether this cycle started a brake or made a brake step, and whether the
+    pipeline held (footteleop/teleop/holds.py counters)."""
+
+    def __init__(self):
+        super().__init__()
+        self.extra = []
+
+    def __call__(self, loop, out, sample):
+        super().__call__(loop, out, sample)
+        h = loop.pipeline.holds
+        self.extra.append((out.q.copy(), out.r.copy(), h.brakes, h.brake_cycles, bool(out.hold)))
+
+    def pipeline_q(self):
+        return np.array([e[0] for e in self.extra])
+
+    def r(self):
+        return np.array([e[1] for e in self.extra])
+
+    def brake_starts(self):
+        return np.diff([e[2] for e in self.extra], prepend=self.extra[0][2]) > 0
+
+    def braked(self):
+        return np.diff([e[3] for e in self.extra], prepend=self.extra[0][3]) > 0
+
+    def held(self):
+        return np.array([e[4] for e in self.extra])
+
+
 def moved(q):
     return float(np.abs(q[-1] - q[0]).max())
 
@@ -200,15 +230,13 @@ def test_watchdog_holds_and_restarted_stream_waits_for_the_operator(dev, scene):
     assert np.abs(Q[-1] - Q[i_key]).max() > 0.05
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known conflict after the issue 14 merge: a fault hold now brakes and holds the command law's "
-    "output where the arm stopped (teleop/holds.py), so r_target moves toward the arm (0.087 rad "
-    "here) during the bad frames; the adversarial stream test (test_stream_adversarial.py) checks "
-    "that bad frames do not move the joint command; this test's r_target check needs rewriting"))
 def test_bad_frames_never_move_the_arm_and_are_counted(dev, scene):
     """Steady drive, then every valid frame is followed by a bad one: garbage, bad CRC, NaN,
     wrong channel count, a duplicate, a late one, an out-of-range reading. The bad ones carry
-    a far-left foot (they would move the arm if they got through)."""
+    a far-left foot (they would move the arm if they got through). What safety requires: the
+    bad frames are counted, and they never change the joint command beyond what the hold brake
+    does from the state at the hold (an out-of-range reading is a fault hold: the brake runs
+    from the arm's motion at that instant, along it and slower, then the joints stay still)."""
     t, F = profile(dev, DRIVE + [(1.0, (X, 0, 0, 0))])
     frames = datagrams(F)
     n_valid = len(frames)
@@ -249,7 +277,7 @@ def test_bad_frames_never_move_the_arm_and_are_counted(dev, scene):
             # the input accepts it, the pipeline's guard must not
             out[-1] = (k / 1000.0, encode_datagram(k, k * 1000, np.r_[far[:7], 500.0]))
     with open_input("udp://127.0.0.1:0") as src:
-        tr = Trace()
+        tr = HoldTrace()
         loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1, max_lag=LAG),
                         on_cycle=tr)
         th, box = run_in_thread(loop, 30.0)
@@ -268,16 +296,46 @@ def test_bad_frames_never_move_the_arm_and_are_counted(dev, scene):
     i0 = np.searchsorted(T, marks.marks[i_first])
     RT = tr.r_target()
     assert np.abs(RT[i0] - RT[0]).max() > 0.05             # it was driving before
-    # ... and nothing bad moved it: the RCM target stays put (a far-left frame that got
-    # through would swing the pan by ~0.3 rad) ...
-    # (1e-3 rad, not 0: on a loaded host the filter, stepped on fewer samples, may still be
+    # nothing bad moved the target toward the far-left foot (a far-left frame that got through
+    # would swing the pan by ~0.3 rad): a hold may set it to where the arm is (it brakes to rest
+    # there), so it stays within the span of its value at i0 and the arm's RCM coordinates
+    # since (1e-3 rad: on a loaded host the filter, stepped on fewer samples, may still be
     # settling at i0)
-    assert np.abs(RT[i0:] - RT[i0]).max() < 1e-3
+    R = tr.r()
+    lo_r = np.minimum(RT[i0], R[i0:].min(axis=0)) - 1e-3
+    hi_r = np.maximum(RT[i0], R[i0:].max(axis=0)) + 1e-3
+    assert np.all(RT[i0:] >= lo_r) and np.all(RT[i0:] <= hi_r)
     # ... and q only finishes its way to that target: no excursion outside the span from
     # where it was at i0 to where it ended (how far it still had to go at i0 depends on how
     # many cycles a loaded host ran by then, so no bound on the distance itself)
     lo, hi = np.minimum(Q[i0], Q[-1]), np.maximum(Q[i0], Q[-1])
     assert np.all(Q[i0:] >= lo - 5e-3) and np.all(Q[i0:] <= hi + 5e-3)
+    # every step the hold brake made is its profile from the state at the hold: along the last
+    # step before it (the RCM correction adds a small part across), never faster, never back;
+    # held and at rest, not a single bit of motion
+    P, starts, braked, held = tr.pipeline_q(), tr.brake_starts(), tr.braked(), tr.held()
+    n_brake = n_frozen = 0
+    ref = None
+    for k in range(2, len(P)):
+        d = P[k] - P[k - 1]
+        if starts[k]:
+            ref = P[k - 1] - P[k - 2]                # the step at the hold
+        if k < i0:
+            continue
+        if braked[k]:
+            assert ref is not None and np.any(ref)
+            u = ref / np.linalg.norm(ref)
+            along = float(d @ u)
+            # (1e-6 rad, 1e-5 rad across: the RCM correction's share, which may dominate a
+            # stop from almost at rest; a bad frame that got through would move ~1e-3 rad a step)
+            assert -1e-6 <= along <= 1.02 * np.linalg.norm(ref) + 1e-6
+            assert np.linalg.norm(d - along * u) <= 0.05 * np.linalg.norm(ref) + 1e-5
+            n_brake += 1
+        elif held[k]:
+            assert not np.any(d)
+            n_frozen += 1
+    print(f"\nbad frames: {n_brake} brake cycles, {n_frozen} frozen cycles, "
+          f"{int(starts[i0:].sum())} brakes after the injection began")
     assert rep["input"]["lost"] == 0
     assert reasons.get("bad_crc", 0) == expect["bad_crc"]
     assert reasons.get("non_finite", 0) == expect["non_finite"]
