@@ -197,6 +197,7 @@ FOOT_INTERFACE = Table({
         "force_tolerance_n": _num(0.0, 1e4, lo_open=True, unit="N"),
         "max_force_n": _num(0.0, 1e5, lo_open=True, unit="N"),
         "fk_residual_tolerance_mm": _num(0.0, 100.0, lo_open=True, unit="mm"),
+        "fk_residual_per_deflection": _num(0.0, 1.0, unit="mm per mm of spring deflection"),
         "bottom_tolerance_n": _num(0.0, 1e3, lo_open=True, unit="N"),
     }),
     "intent": Table({

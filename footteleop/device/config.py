@@ -38,6 +38,8 @@ class DeviceConfig:
     force_tolerance: float = 0.5
     max_force: float = 250.0
     fk_tolerance: float = 1e-3
+    #: closure residual allowed per m of the largest spring deflection (manufacturing tolerance)
+    fk_tolerance_per_deflection: float = 0.15
     bottom_tolerance: float = 0.05
     push_stiffness: float = 1000.0
     push_radius: float = 0.10
@@ -112,6 +114,7 @@ class DeviceConfig:
             force_tolerance=float(num("sensors", "force_tolerance_n", 0.5)),
             max_force=float(num("sensors", "max_force_n", 250.0)),
             fk_tolerance=float(num("sensors", "fk_residual_tolerance_mm", 1.0)) * 1e-3,
+            fk_tolerance_per_deflection=float(num("sensors", "fk_residual_per_deflection", 0.15)),
             bottom_tolerance=float(num("sensors", "bottom_tolerance_n", 0.05)),
             push_stiffness=float(num("intent", "push_stiffness_n_per_m", 1000.0)),
             push_radius=float(num("intent", "push_radius_cm", 10.0)) * CM,

@@ -42,6 +42,21 @@ _GN_TOL = 1e-15
 _GN_ITER = 50
 
 
+def fk_tolerance(cfg, deflection):
+    """The closure residual (m) a reading may leave: fk_tolerance + fk_tolerance_per_deflection
+    x the largest spring deflection |L_i - L_0i| (m). The second term is the unit's own
+    tolerances, which the nominal model does not know: a spring rate within +-10 %, cell gain and
+    cross-talk ~1 % (3 sigma ~3 % each) make a length error proportional to the deflection
+    (docs/device.md, "Forward kinematics")."""
+    return cfg.fk_tolerance + cfg.fk_tolerance_per_deflection * deflection
+
+
+def fk_message(i, res, tol) -> str:
+    return (f"forward_kinematics: no pose produces the guide lengths of row {i} (closure residual "
+            f"{res * 1e3:.3g} mm > {tol * 1e3:.3g} mm allowed at this deflection); check the "
+            "readings/geometry")
+
+
 class ModesScratch:
     """Preallocated result of ``FootInterface.modes(f, out=scratch)``, overwritten on each call.
 
@@ -86,6 +101,7 @@ class SingleSample:
         self._stop = float(cfg.theta_stop)
         self._stop_tol = float(cfg.bottom_tolerance * min(cfg.levers))
         self._fk_tol = float(cfg.fk_tolerance)
+        self._fk_rel = float(cfg.fk_tolerance_per_deflection)
         lay = dev.layout
         if lay is None:
             self._closed = None
@@ -199,11 +215,14 @@ class SingleSample:
             res, geo = self._closure(x, y, phi, L)
             if res > _CLOSED_TOL:
                 x, y, phi, res, geo = self._gauss_newton(x, y, phi, L)
-        if res > self._fk_tol or abs(phi) >= pi / 2:
-            raise KinematicsError(
-                f"forward_kinematics: no pose produces the guide lengths of row 0 (closure residual "
-                f"{res * 1e3:.3g} mm > {self._fk_tol * 1e3:.3g} mm); check the readings/geometry"
-            )
+        dmax = 0.0
+        for Li, (_, _, L0) in zip(L, self._hooke):
+            d = abs(Li - L0)
+            if d > dmax:
+                dmax = d
+        tol = self._fk_tol + self._fk_rel * dmax      # interface.fk_tolerance
+        if res > tol or abs(phi) >= pi / 2:
+            raise KinematicsError(fk_message(0, res, tol))
         M = f[6] * self._b7 - f[7] * self._b8
         theta = M / (self._k7 if M > 0 else self._k8)
         stop = self._stop

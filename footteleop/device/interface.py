@@ -21,7 +21,7 @@ from ..paths import robot_file
 from . import kinematics as kin
 from . import statics
 from .config import DeviceConfig
-from .fast import ModesScratch, SingleSample
+from .fast import ModesScratch, SingleSample, fk_message, fk_tolerance
 from .modes import ModeState, mode_state
 from .pitch import pitch_angle, pitch_forces
 from .saturation import project_to_reachable
@@ -33,6 +33,7 @@ def _finite(a: np.ndarray, what: str, exc) -> None:
     if not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))[0]
         raise exc(f"{what}: non-finite value at index {tuple(int(i) for i in bad)}; pass finite numbers")
+
 
 
 class FootInterface:
@@ -121,12 +122,11 @@ class FootInterface:
                     X[bad], res[bad] = kin.forward_numerical(bp, mp, L[bad], X[bad])
         else:
             X, res = kin.forward_numerical(bp, mp, L)
-        if np.any(res > self.config.fk_tolerance) or np.any(np.abs(X[:, 2]) >= np.pi / 2):
-            i = int(np.argmax(res))
-            raise KinematicsError(
-                f"forward_kinematics: no pose produces the guide lengths of row {i} (closure residual "
-                f"{res[i] * 1e3:.3g} mm > {self.config.fk_tolerance * 1e3:.3g} mm); check the readings/geometry"
-            )
+        tol = fk_tolerance(self.config, np.max(np.abs(L - self.home_lengths), axis=1))
+        bad = (res > tol) | (np.abs(X[:, 2]) >= np.pi / 2)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise KinematicsError(fk_message(i, res[i], tol[i]))
         return X
 
     def spring_deflections(self, x: float, y: float, phi: float) -> np.ndarray:

@@ -75,7 +75,7 @@ class HoldStage:
         self._corr_for = 0
         self._zero = [0.0] * 4
         self.braking = False
-        self.synced = True          # the smoother is at rest at the achieved pose
+        self.synced = False         # the smoother is at rest at the achieved pose
         self.last_frozen = True
         self.frozen_cycles = 0
         self.brake_cycles = 0

@@ -46,6 +46,12 @@ from ..errors import ConfigError
 from ..paths import robot_file
 
 
+#: a command step this small (rad per cycle) is at rest: the brake does not start and the hold
+#: freezes at once (the deceleration that takes, <= REST_STEP / dt^2 = 1e-3 rad/s^2 at 1 kHz, is
+#: 1e-4 of the lowest Panda rating); the IK's last convergence steps are ~1e-13 rad
+REST_STEP = 1e-9
+
+
 def stop_time(v0, a, j) -> np.ndarray:
     """T (s) of a jerk-limited stop from speed |v0| at zero acceleration (max acceleration a,
     jerk j): v0 / a + a / j, or 2 sqrt(v0 / j) when v0 < a^2 / j (the profile never reaches a)."""
@@ -131,13 +137,13 @@ class JointBrake:
 
     def start(self, q, dq1, dq2, reserve: float = 0.0, jerk_reserve: float | None = None) -> bool:
         """Begin a stop at the command ``q`` (nq,) rad whose last two steps were ``dq1`` =
-        q_k - q_k-1 and ``dq2`` = q_k-1 - q_k-2 (rad). False (nothing to do) when dq1 = 0.
+        q_k - q_k-1 and ``dq2`` = q_k-1 - q_k-2 (rad). False (nothing to do) when |dq1| <= REST_STEP.
         ``reserve``, ``jerk_reserve`` (default: ``reserve``): shares of the acceleration and
         jerk limits left unused (for a correction on top, teleop/holds.py)."""
         jr = reserve if jerk_reserve is None else jerk_reserve
         dt = self.dt
         v0 = np.asarray(dq1, float) / dt
-        if not v0.any():
+        if not np.abs(dq1).max() > REST_STEP:
             self.active = False
             return False
         a0 = (np.asarray(dq1, float) - np.asarray(dq2, float)) / (dt * dt)
