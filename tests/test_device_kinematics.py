@@ -169,3 +169,62 @@ def test_config_errors(tmp_path):
     p.write_text("[geometry]\n")
     with pytest.raises(ConfigError, match="missing"):
         FootInterface.from_toml(p)
+
+
+def _bottomed_residuals(folder, subjects=range(1, 11)):
+    """Closure residual and allowed residual (m) of the nominal FK on every sample of the ten
+    recordings of a cohort where a spring is bottomed (where the control loop's device stage runs
+    the FK, teleop/stages.py ModesStage)."""
+    from footteleop.device import kinematics as kin
+    from footteleop.device.fast import fk_tolerance
+    from pathlib import Path
+
+    import footteleop
+
+    data = Path(footteleop.__file__).parent / "data"
+    cfg = DEV.config
+    fb = cfg.pretension + cfg.k * cfg.travel - cfg.bottom_tolerance
+    R, T = [], []
+    for i in subjects:
+        from footteleop.recording import read_recording
+
+        F = np.asarray(read_recording(data / folder / f"subject{i:02d}.csv").forces, float)
+        F = F[(F[:, :6] >= fb).any(axis=1)]
+        L = DEV.lengths_from_forces(F)
+        _, res = kin.forward_numerical(DEV.base_points, DEV.mobile_points, L)
+        R.append(res)
+        T.append(fk_tolerance(cfg, np.abs(L - DEV.home_lengths).max(axis=1)))
+    return np.concatenate(R), np.concatenate(T)
+
+
+def test_a_unit_within_tolerance_is_not_refused_by_the_closure_check():
+    """The v2 virtual subjects are read through units with manufacturing tolerances (spring
+    rate, hinges, cell gain, cross-talk, friction; docs/subjects.md): the nominal FK does not
+    close on their readings. A fixed 1 mm refused 18647 samples of the ten v2 recordings (all
+    bottomed); 1 mm + 0.15 x the largest deflection refuses 3 (measured), v1 none either way
+    (three v1 subjects here; all ten: 0 of 50610 bottomed samples)."""
+    for folder, most, subjects in (("subjects", 0, (1, 5, 9)), ("subjects_v2", 10, range(1, 11))):
+        res, tol = _bottomed_residuals(folder, subjects)
+        print(f"\n{folder}: {len(res)} bottomed samples; refused with 1 mm: "
+              f"{int((res > 1e-3).sum())}, with 1 mm + 0.15 x deflection: {int((res > tol).sum())}")
+        assert int((res > tol).sum()) <= most
+        if folder == "subjects_v2":
+            assert int((res > 1e-3).sum()) > 10000          # what the fixed tolerance did
+
+
+@pytest.mark.parametrize("fault", ["dead", "plus1N", "all_high", "two_high"])
+def test_real_faults_are_still_refused_by_the_closure_check(fault):
+    f = DEV.home_forces.copy()
+    if fault == "dead":
+        f[2] = 0.0                     # a dead cell reads 0 N
+    elif fault == "plus1N":
+        f[0] += 1.0                    # one cell 1 N off (18 % of the pretension)
+    elif fault == "all_high":
+        f[:6] = 6.0                    # all six 0.4 N high: lengths no rigid pose meets
+    else:
+        f[0] = f[1] = 9.0
+    with pytest.raises(KinematicsError, match="no pose") as single:
+        DEV.modes(f)
+    with pytest.raises(KinematicsError) as batch:
+        DEV.pose_from_forces_batch(f[None])
+    assert str(single.value) == str(batch.value)
