@@ -157,6 +157,7 @@ def _smallest(acc: dict | None, c: dict | None, subject: str) -> dict | None:
 
 def subject_tracking(f, quick: bool = False) -> dict:
     """One subject's replay for :func:`tracking`: per-cycle arrays (driving cycles) and figures."""
+    from footteleop.bench.causes import saturation_causes
     from footteleop.recording import read_recording
     from footteleop.teleop import Pipeline
 
@@ -186,7 +187,8 @@ def subject_tracking(f, quick: bool = False) -> dict:
            "mapping_shifts": rep["mapping_shifts"],
            "unreachable_cycles": int(unreach[driving].sum()),
            "mechanisms": rep["mechanisms"],
-           "causes_over_1mm": _causes(pipe, res, big)}
+           "causes_over_1mm": _causes(pipe, res, big),
+           "saturation_causes": saturation_causes(pipe, res)}
     return {"subject": rec.subject, "arrays": arrays, "per": per}
 
 
@@ -237,7 +239,29 @@ def combine_tracking(parts: list, quick: bool = False, reach_box: dict | None = 
             "replay": f"first {QUICK_REPLAY_S:g} s of subject01" if quick else "whole recordings"}
 
 
-def tracking(quick: bool) -> dict:
+def start_tracking(quick: bool, jobs: int = 1):
+    """The replays in ``jobs`` worker processes (None for jobs <= 1: :func:`tracking` runs them
+    in this process). Each replay is independent and deterministic, so the figures are those of
+    the serial run; only the wall time changes."""
+    if jobs <= 1:
+        return None
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(max_workers=int(jobs), mp_context=mp.get_context("fork"))
+    box = pool.submit(rcm_reachability, quick)
+    futures = [pool.submit(subject_tracking, f, quick) for f in _cohort(quick)]
+    return pool, futures, box
+
+
+def tracking(quick: bool, pending=None) -> dict:
     """RCM / tip error and limit violations over every subject's replay (default mapping), and
-    the tracking against the operator's command (module docstring)."""
-    return combine_tracking([subject_tracking(f, quick) for f in _cohort(quick)], quick)
+    the tracking against the operator's command (module docstring). ``pending``: a
+    :func:`start_tracking` result to collect instead of replaying here."""
+    if pending is None:
+        return combine_tracking([subject_tracking(f, quick) for f in _cohort(quick)], quick)
+    pool, futures, box = pending
+    try:
+        return combine_tracking([f.result() for f in futures], quick, reach_box=box.result())
+    finally:
+        pool.shutdown()

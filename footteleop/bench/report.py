@@ -18,12 +18,13 @@ def latency(quick: bool = False, progress=None) -> dict:
             "goals": latency_goals(rows)}
 
 
-def accuracy(quick: bool = False, progress=None) -> dict:
+def accuracy(quick: bool = False, progress=None, jobs: int = 1) -> dict:
     say = progress or (lambda name: None)
+    pending = _acc.start_tracking(quick, jobs)      # replays in workers while direction runs
     say("direction identification accuracy")
     direction = _row(_acc.direction_accuracy, quick)
     say("tracking over the replays")
-    track = _row(_acc.tracking, quick)
+    track = _row(lambda q: _acc.tracking(q, pending), quick)
     return {"kind": "accuracy", "quick": quick, "machine": machine_facts(),
             "direction": direction, "tracking": track, "paper": _acc.paper_accuracy()}
 

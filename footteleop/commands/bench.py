@@ -34,6 +34,8 @@ def configure(parser) -> None:
                         help="readme: use this latency JSON instead of running the benchmark")
     parser.add_argument("--accuracy-json", metavar="PATH", default=None,
                         help="readme: use this accuracy JSON instead of running the benchmark")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="accuracy: replay the subjects in N worker processes (same figures)")
     parser.add_argument("--out", metavar="PATH", default=None,
                         help="readme: markdown output (default: docs/results.md of the repo)")
 
@@ -97,7 +99,10 @@ def run(args) -> int:
             _write_json(Path(args.json), b)
             print(f"wrote {args.json}", file=sys.stderr)
         return 0
-    result = report.latency(args.quick, _progress) if args.what == "latency" else report.accuracy(args.quick, _progress)
+    if args.jobs < 1:
+        raise BenchError(f"--jobs {args.jobs}: give a number of worker processes >= 1")
+    result = report.latency(args.quick, _progress) if args.what == "latency" else \
+        report.accuracy(args.quick, _progress, jobs=args.jobs)
     print("\n".join(report.lines(result)))
     path = Path(args.json) if args.json else Path(f"bench-{args.what}.json")
     _write_json(path, result)

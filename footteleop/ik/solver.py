@@ -69,7 +69,7 @@ DEFAULTS = {
     "rcm_weight": 10.0, "roll_length": 0.10, "damping": 1e-4, "singular_damping": 0.01,
     "singular_length": 0.3, "manipulability_slow": 0.3,
     "manipulability_stop": 0.05, "min_scale": 0.1,
-    "posture_gain": 2.0, "limit_gain": 5.0, "limit_zone": math.radians(10.0),
+    "posture_gain": 2.0, "limit_gain": 5.0, "limit_zone": math.radians(10.0), "range_gain": 0.0,
     "max_tip_step": 0.002, "max_roll_step": 0.01, "min_insertion": 0.01, "shaft_reserve": 0.05,
 }
 
@@ -164,6 +164,11 @@ class RcmIK:
         self._kp = p["posture_gain"] * self.dt
         self._kl_z = p["limit_gain"] * self.dt / self._zone
         self._neg_zone = -self._zone
+        # joint-range cost (level 3): H = sum_i c_i / (ph_i (-pl_i)), c_i = (range_i / 2)^2, the
+        # soft box q_lo < q < q_hi; -dH/dq_i = c_i (ph_i + pl_i) / (ph_i pl_i)^2 (module docstring)
+        self._kr = float(p["range_gain"]) * self.dt
+        self._range_c = self._kr * ((self.q_hi - self.q_lo) / 2.0) ** 2
+        self._g1, self._g2 = np.zeros(self.nq), np.zeros(self.nq)
         self._neg_v_step = -self.v_step
         L = p["singular_length"]
         self._lscale = np.array([1.0, 1.0, 1.0, L, L, L])[:, None]   # for manip_home only
@@ -174,6 +179,8 @@ class RcmIK:
         # extra inequality limits on the final step (footteleop.ik.collision.CollisionLimit):
         # ``limit.apply(ik, q, dq) -> (dq, changed)``, None: none
         self.limit = None
+        # ``explain``: a dict the limit branches fill while it is not None (diagnostics only)
+        self._why = None
 
     def _manipulability(self, q) -> float:
         """sqrt(det(Js Js^T)), Js the tip Jacobian with angular rows times ``singular_length``."""
@@ -320,6 +327,14 @@ class RcmIK:
         ph_l, pl_l, _ = U.tolist()          # builtin max/min: a NumPy reduction costs ~0.7 us
         if max(pl_l) > self._neg_zone or min(ph_l) < self._zone:
             z += self._kl_z * (np.maximum(0.0, pl + self._zone) - np.maximum(0.0, self._zone - ph))
+        if self._kr > 0.0 and max(pl_l) < 0.0 < min(ph_l):    # inside the soft box
+            g1, g2 = self._g1, self._g2
+            np.multiply(ph, pl, out=g1)                       # ph pl (< 0)
+            np.multiply(g1, g1, out=g1)
+            np.add(ph, pl, out=g2)
+            np.multiply(g2, self._range_c, out=g2)
+            np.divide(g2, g1, out=g2)
+            z += g2
 
         Y, cr, cp = self._solve(Hb, self._HbT, e5, mu2)
         self._w3[1] = cr - cp
@@ -342,6 +357,8 @@ class RcmIK:
         if self.limit is not None:
             dq, hit = self.limit.apply(self, q, dq)
             limited = limited or hit
+            if hit and self._why is not None:
+                self._why["collision"] = True
         return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, manip, abs(eroll))
 
     def _combine(self, dqt, dqr, dqp, vs):
@@ -350,9 +367,17 @@ class RcmIK:
         kept) and the other two are dropped."""
         r1 = (np.abs(dqt) / vs).max()
         if r1 > 1.0:
+            if self._why is not None:
+                self._why.update(task_velocity_scale=1.0 / r1, roll_velocity_share=0.0,
+                                 posture_velocity_share=0.0)
             return dqt / r1
-        dq = dqt + self._fit(dqt, dqr, vs) * dqr
-        dq += self._fit(dq, dqp, vs) * dqp
+        s_r = self._fit(dqt, dqr, vs)
+        dq = dqt + s_r * dqr
+        s_p = self._fit(dq, dqp, vs)
+        dq += s_p * dqp
+        if self._why is not None:
+            self._why.update(task_velocity_scale=1.0, roll_velocity_share=s_r,
+                             posture_velocity_share=s_p)
         return dq
 
     def _limit(self, Hb, e, mu2, dqt, dqr, dqp, pl, ph, vs):
@@ -373,6 +398,8 @@ class RcmIK:
             fixed |= viol
             free = ~fixed
             if not free.any():
+                if self._why is not None:
+                    self._why["fixed"] = fixed.copy()
                 return held.copy()
             Hf = Hb[:, free]
             ef = e - Jw[:, fixed] @ held[fixed]
@@ -381,7 +408,35 @@ class RcmIK:
             dqt, dqr, dqp = held.copy(), np.zeros(self.nq), np.zeros(self.nq)
             dqt[free], dqr[free], dqp[free] = a, b, c
             dq = self._combine(dqt, dqr, dqp, vs)
+        if self._why is not None:
+            self._why["fixed"] = fixed.copy()
         return dq
+
+    # ------------------------------------------------------------ diagnostics
+    def explain(self, q, target) -> tuple[IKResult, dict]:
+        """``step(q, target)`` and which mechanism shaped it (diagnostics, not the hot path):
+        {"scale": singularity speed factor, "manipulability", "limited", "fixed" (nq,) bool:
+        joints the position active set held at a bound, "task_velocity_scale" (1: the RCM + tip
+        share fitted the velocity limits; < 1: scaled by this common factor),
+        "roll_velocity_share" / "posture_velocity_share" (the fraction of those shares kept by
+        the velocity limits), "collision": the collision rows changed the step,
+        "roll_available": |N1 j2^T| / |j2| (0..1), how much of the roll row is left in the
+        nullspace of the RCM + tip rows at q (small: roll only through the elbow swivel)}."""
+        self._why = {"fixed": np.zeros(self.nq, bool), "task_velocity_scale": 1.0,
+                     "roll_velocity_share": 1.0, "posture_velocity_share": 1.0,
+                     "collision": False}
+        try:
+            res = self.step(q, target)
+            why = self._why
+        finally:
+            self._why = None
+        why.update(scale=res.scale, manipulability=res.manipulability, limited=res.limited)
+        J1, j2 = self._Jw[:5], self._Jw[5]       # this step's weighted rows (T J at q)
+        A = J1 @ J1.T + 1e-12 * np.eye(5)
+        jt = j2 - J1.T @ np.linalg.solve(A, J1 @ j2)
+        n2 = float(np.linalg.norm(j2))
+        why["roll_available"] = float(np.linalg.norm(jt)) / n2 if n2 > 0 else 0.0
+        return res, why
 
     # ------------------------------------------------------------------ batch
     def run(self, q0: np.ndarray, targets) -> IKRun:
