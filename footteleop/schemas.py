@@ -80,6 +80,7 @@ SCENE = Table({
         "posture_gain": _num(0.0, 1e3, unit="1/s"),
         "limit_gain": _num(0.0, 1e3, unit="1/s"),
         "limit_zone": _num(0.0, 90.0, lo_open=True, unit="deg"),
+        "range_gain": _num(0.0, 1e3, unit="rad^2/s"),
         "max_tip_step": _num(0.0, 0.1, lo_open=True, unit="m per cycle"),
         "max_roll_step": _num(0.0, 1.0, lo_open=True, unit="rad per cycle"),
         "min_insertion": _num(0.0, 1.0, unit=_M),

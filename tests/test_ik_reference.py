@@ -56,7 +56,8 @@ def reference_step(ik, q, r):
     ph, pl = ik.q_hi - q, ik.q_lo - q
     g_zone = p["limit_gain"] / zone * (np.maximum(0, pl + zone) - np.maximum(0, zone - ph))
     c = ((ik.q_hi - ik.q_lo) / 2) ** 2
-    g_range = p["range_gain"] * c * (ph + pl) / (ph * pl) ** 2
+    g = lambda ph, pl: p["range_gain"] * c * (ph + pl) / (ph * pl) ** 2     # noqa: E731
+    g_range = g(ph, pl) - g(ik.q_hi - ik.q_home, ik.q_lo - ik.q_home)
     z = dt * (p["posture_gain"] * (ik.q_home - q) + g_zone + g_range)
     A1 = J1 @ J1.T + mu2 * np.eye(5)
     dq1 = z + J1.T @ np.linalg.solve(A1, e1 - J1 @ z)

@@ -169,6 +169,9 @@ class RcmIK:
         self._kr = float(p["range_gain"]) * self.dt
         self._range_c = self._kr * ((self.q_hi - self.q_lo) / 2.0) ** 2
         self._g1, self._g2 = np.zeros(self.nq), np.zeros(self.nq)
+        # centred at q_home: the push is g(q) - g(q_home), so home stays the posture's rest
+        ph0, pl0 = self.q_hi - self.q_home, self.q_lo - self.q_home
+        self._g_home = self._range_c * (ph0 + pl0) / (ph0 * pl0) ** 2
         self._neg_v_step = -self.v_step
         L = p["singular_length"]
         self._lscale = np.array([1.0, 1.0, 1.0, L, L, L])[:, None]   # for manip_home only
@@ -334,6 +337,7 @@ class RcmIK:
             np.add(ph, pl, out=g2)
             np.multiply(g2, self._range_c, out=g2)
             np.divide(g2, g1, out=g2)
+            g2 -= self._g_home
             z += g2
 
         Y, cr, cp = self._solve(Hb, self._HbT, e5, mu2)
