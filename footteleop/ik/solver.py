@@ -26,7 +26,11 @@ that swivel and, scaled down as one vector, lets the tip fall behind (18.5 mm on
 
 Step (W the row weights, J_w = W T J split into J1 (5 rows) and j2 (roll row), e1, e2 likewise):
 
-    z   = dt (k_post (q_home - q) + k_lim g_lim(q))           posture + joint-limit push
+    z   = dt (k_post (q_home - q) + k_lim g_lim(q)             posture + joint-limit push
+              + k_r (g_r(q) - g_r(q_home)))                    + joint-range cost (k_r = range_gain)
+    g_r = -dH/dq, H = sum_i c_i / ((q_hi,i - q_i)(q_i - q_lo,i)), c_i = (half range_i)^2, so
+          g_r,i = c_i (ph_i + pl_i) / (ph_i pl_i)^2 with ph = q_hi - q, pl = q_lo - q (soft box);
+          centred at home (0 there), ~ 1/distance^2 near a limit (docs/teleop-ik.md)
     A1  = J1 J1^T + mu^2 I;  [x, y] = A1^-1 [e1 - J1 z, J1 j2^T]   (5x5 Cholesky, LAPACK dposv)
     dq1 = z + J1^T x                                           level 1 (+ posture)
     jt  = j2 - y^T J1  (= N1 j2^T, N1 = I - J1^T A1^-1 J1)     roll row inside level 1's nullspace
