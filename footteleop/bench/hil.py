@@ -58,7 +58,7 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
                              1.0 / DT, (n + warmup) * DT))
     lat = np.empty(n, dtype=np.float64)
     wire = np.empty(n, dtype=np.float64)
-    got = 0
+    timed = 0
     try:
         proc.start()
         if not parent.poll(30.0):
@@ -69,7 +69,7 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
 
         rt = enter_realtime()              # as the paced rows: gc frozen, pinned, SCHED_FIFO
         try:
-            got, superseded = _receive(src, pipe, n, warmup, epoch, lat, wire, perf)
+            timed, superseded = _receive(src, pipe, n, warmup, epoch, lat, wire, perf)
         finally:
             granted = {k: v for k, v in rt.items() if not k.startswith("_")}
             leave_realtime(rt)
@@ -81,7 +81,6 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
         if proc.is_alive():
             proc.terminate()      # our own child, by handle
             proc.join()
-    timed = max(0, got - warmup)
     if timed == 0:
         raise RuntimeError("no datagram arrived on the loopback socket")
     return {**summarize(lat[:timed], scale=1e6).as_dict(), "input": label,
@@ -95,23 +94,27 @@ def bench_udp(n: int, warmup: int = 500) -> dict:
 
 def _receive(src, pipe, n, warmup, epoch, lat, wire, perf) -> tuple[int, int]:
     """The receiving loop: block on a datagram, drain what waits behind it (newest wins), step
-    the pipeline on the newest, time it. Returns (steps, superseded datagrams)."""
-    got = superseded = 0
-    while got < n + warmup:
+    the pipeline on the newest, time it. The first ``warmup`` datagrams (stepped or superseded)
+    are not timed, the emulator sends ``n + warmup``. Returns (timed steps, superseded
+    datagrams after the warm-up)."""
+    seen = timed = superseded = 0
+    while seen < n + warmup:
         s = src.read(timeout=0.5)
         if s is None:
             break                                       # the emulator stopped (or stalled)
-        while (nxt := src.read(timeout=0.0)) is not None:
+        seen += 1
+        while seen < n + warmup and (nxt := src.read(timeout=0.0)) is not None:
             s = nxt
-            superseded += got >= warmup
-        o = pipe.step(s.forces, got * DT)
+            superseded += seen >= warmup
+            seen += 1
+        o = pipe.step(s.forces, (seen - 1) * DT)        # the newest sample's time
         t_out = perf()
         _keep_engaged(pipe, o)
-        if got >= warmup:
-            lat[got - warmup] = t_out - (epoch + s.t_device)
-            wire[got - warmup] = s.t_host - (epoch + s.t_device)
-        got += 1
-    return got, superseded
+        if seen > warmup:
+            lat[timed] = t_out - (epoch + s.t_device)
+            wire[timed] = s.t_host - (epoch + s.t_device)
+            timed += 1
+    return timed, superseded
 
 
 # --------------------------------------------------------------------------- the run
