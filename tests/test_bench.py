@@ -177,6 +177,8 @@ def test_cli_accuracy_and_readme(tmp_path, capsys):
     tr = acc["tracking"]
     assert tr["cycles"] > 10_000 and tr["joint_limit_violations"] >= 0
     assert 0.0 <= tr["rcm_error_mm"]["median"] <= tr["rcm_error_mm"]["max"] < 10.0
+    # the scene checks collisions: the replays' smallest clearance must reach the report
+    assert tr["min_clearance_mm"] is not None
     l.write_text(json.dumps({"kind": "latency", "quick": True, "machine": json.loads(a.read_text())["machine"],
                              "rows": {"floor_us": {"median": 5.0, "p99": 9.0, "max": 20.0, "n": 10}},
                              "goals": latency_goals({})}))

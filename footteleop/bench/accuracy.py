@@ -185,6 +185,7 @@ def subject_tracking(f, quick: bool = False) -> dict:
            "saturated_fraction": rep["saturated_fraction"],
            "driving_cycles": rep["driving_cycles"],
            "mapping_shifts": rep["mapping_shifts"],
+           "min_clearance_mm": rep.get("min_clearance_mm"),
            "unreachable_cycles": int(unreach[driving].sum()),
            "mechanisms": rep["mechanisms"],
            "causes_over_1mm": _causes(pipe, res, big),
