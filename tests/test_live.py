@@ -118,7 +118,10 @@ def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
     assert rep["loop"]["tares"] == 1
     # host-arrival rate over the last 1024 samples (input/base.py): ~830 Hz seen on a quiet host,
     # the emulator's pacing slips count against it; sane and near 1 kHz, never negative
-    assert 700 < rep["input"]["rate_hz"] < 1100
+    # sane, not exact: the emulator thread shares the GIL with a loop whose cycle costs ~0.8 ms
+    # on a slow host (640 Hz seen on a quiet 2-core VM); the fault this guards against is a
+    # negative or absurd rate (issue 14), and a rate above what was sent
+    assert 300 < rep["input"]["rate_hz"] < 1100
     assert moved(tr.q()) > 0.05          # the pan follows the 60 % right push
     assert "pipeline" in rep and rep["pipeline"]["faults"] == {}
 
