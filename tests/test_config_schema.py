@@ -39,7 +39,7 @@ FINDINGS = [
     ("scene.toml", r"^position_margin = 1\.0", "position_margin = 1000", "[ik] position_margin = 1000"),
     ("scene.toml", r"^damping = 1e-4", "damping = -1", "[ik] damping = -1"),
     ("scene.toml", r"^pan = \[-60\.0, 60\.0\]", "pan = [nan, 60.0]", "[rcm] pan = [nan, 60.0]"),
-    ("scene.toml", r"^base_xyz = \[0\.80, 0\.0, 0\.75\]", 'base_xyz = "abc"', "base_xyz = 'abc'"),
+    ("scene.toml", r"^base_xyz = \[0\.80, 0\.0, 0\.65\]", 'base_xyz = "abc"', "base_xyz = 'abc'"),
     ("teleop.toml", r"^rate_Hz = 1000\.0", "rate_Hz = 1e12", "[pipeline] rate_Hz = 1000000000000.0"),
     ("scene.toml", r"^shaft_length = 0\.35 ", "shaft_lenght = 0.35 ",
      "unknown key 'shaft_lenght' (did you mean 'shaft_length'?)"),

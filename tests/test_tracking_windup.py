@@ -17,11 +17,11 @@ from footteleop.recording import read_recording
 from footteleop.teleop import Pipeline
 
 WINDOW_END_S = 305.0
-XFAIL_REASON = (
-    "known shortfall (issue 11): on subject 01's worst window the saturated fraction is 4.7 % "
-    "(goal <= 1 %; 2027 of 43520 driving cycles), tip vs the smoothed command p99 32.8 mm: the "
-    "wrist runs into joint 6's upper limit / the joint 5-7 alignment at q6 = 180 deg at tilt "
-    "+17..23 deg, deep insertion (bench/causes.py; docs/teleop-ik.md)")
+# Until 21 Dec this window saturated 4.7 % of its driving cycles (tip vs the smoothed command p99
+# 32.8 mm): with the foot arm's base at 0.75 m the wrist ran into joint 6's upper limit / the
+# joint 5-7 alignment at q6 = 180 deg at tilt +17..23 deg and deep insertion. With the base at
+# 0.65 m (robots/scene.toml, docs/teleop-ik.md "Base placement") the arm follows: the goal
+# (issue 11) is asserted here, not a pin of the old shortfall.
 
 
 @pytest.fixture(scope="module")
@@ -80,11 +80,10 @@ def test_shadow_equals_the_smoother_between_clamps_and_holds(saturated_run):
     assert shadow_in_sync_cycles(res, drv) > 0.5 * drv.sum()
 
 
-@pytest.mark.xfail(strict=False, reason=XFAIL_REASON)
 def test_worst_episode_against_the_operator(saturated_run):
-    """Subject01's worst window with the saturation (the default): judged against the operator's
-    command, not against the saturated reference (whose tip error the saturation bounds). The
-    mapping never moves; the rest is pinned so a change shows."""
+    """Subject01's former worst window with the saturation (the default): judged against the
+    operator's command, not against the saturated reference (whose tip error the saturation
+    bounds). The mapping never moves; tracking the smoothed command meets issue 11's goal."""
     p, res = saturated_run
     rep = res.report
     drv = res.reason == ""
@@ -95,10 +94,13 @@ def test_worst_episode_against_the_operator(saturated_run):
     assert rep["saturated_fraction"] < 0.01
     # pinned: the raw command leads by Ruckig's designed lag (tens of mm in fast moves)
     assert rep["command_tracking_error_mm"]["p99"] > 5.0
-    # pinned, and NOT the goal (p99 <= 1 mm): this window still has an episode the arm cannot
-    # follow (docs/teleop-ik.md, "Why the arm cannot follow"). A fix shows here as a failure:
-    # then tighten the pin toward the goal.
-    assert 10.0 < rep["command_tracking_error_smoothed_mm"]["p99"] < 40.0
+    # the goal (issue 11): tip vs the command's unclamped Ruckig trajectory p99 <= 1 mm, max <= 2
+    # mm (0.003 / 0.03 mm measured on 21 Dec; 32.8 / 40 mm with the base at 0.75 m)
+    trk = rep["command_tracking_error_smoothed_mm"]
+    print("\nsubject01 window: saturated", rep["saturated_fraction"], "tip vs smoothed", trk,
+          "roll", rep["roll_error_deg"])
+    assert trk["p99"] <= 1.0 and trk["max"] <= 2.0
+    assert rep["roll_error_deg"]["p99"] <= 2.0
 
 
 def test_without_saturation_the_reference_runs_away(episode):
