@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from footteleop.input import InputStats, SequenceTracker, Watchdog
-from footteleop.input.base import Frame
+from footteleop.input.base import MAX_TIME_JUMP, Frame
 
 F = np.full(8, 5.6)
 
@@ -72,6 +72,43 @@ def test_time_jumps_refused():
     out, st = run(seqs, t, t_host=[0.001 * k for k in range(6)])
     assert [s.seq for s in out] == [0, 1, 4, 5] and st.time_jumps == 2
     assert st.reasons == {"time_jump": 2} and st.lost == 2     # 2, 3 never arrived valid
+    assert np.all(np.diff([s.t_device for s in out]) > 0)
+
+
+def test_a_clock_jump_with_the_sequence_going_on_one_step_at_a_time_stays_refused():
+    """The device's own period (seq vs t_us) vouches only for a gap the sequence shows: five
+    consecutive frames, each one step on, with the clock 5 s ahead are refused, every one."""
+    seqs = list(range(60))
+    t = [1000 * k + (5 * 10**6 if 40 <= k < 45 else 0) for k in seqs]
+    out, st = run(seqs, t, t_host=[0.001 * k for k in seqs], sessions=[7] * 60)
+    assert [s.seq for s in out] == [k for k in seqs if not 40 <= k < 45]
+    assert st.time_jumps == 5 and st.reasons == {"time_jump": 5} and st.lost == 5
+
+
+def test_a_backlog_read_late_then_frames_the_device_dropped_do_not_lock_the_stream_out():
+    """Issue 14 (the live pty test's "arm did not move in 120 s"): the host opens the port and
+    reads nothing for 1.5 s (a slow start); the device's buffer holds frames 0..409, drops
+    410..1500 while full (seq and clock go on), then the host drains the backlog in 4 ms and
+    reads on in real time. The last buffered frame was read 1.09 s after it was sent, so every
+    fresh frame's clock is ahead of the host's elapsed time since then by ~1.09 s > 1 s; refused
+    frames never move that reference, so all later frames were refused ("time_jump") and, the
+    stream having session ids, it never recovered (the watchdog held the arm for good). The
+    sequence gap (1091 frames at the device's 1 ms period) explains the clock step."""
+    old = list(range(410))
+    fresh = list(range(1501, 2501))
+    seqs = old + fresh
+    t_us = [1000 * k for k in seqs]                       # the device's clock: 1 kHz
+    h = [1.5 + 1e-5 * k for k in old] + [k / 1000.0 + 2e-4 for k in fresh]
+    # the host-time bound alone refuses the last frame (the mechanism is exercised)
+    assert (t_us[-1] - t_us[409]) * 1e-6 > (h[-1] - h[409]) + MAX_TIME_JUMP
+    out, st = run(seqs, t_us, t_host=h, sessions=[7] * len(seqs))
+    got = [s.seq for s in out]
+    assert got[:410] == old and got[-1] == fresh[-1]
+    # a gap of 1091 is implausible within the first 4.5 ms of host time (seq_jump): the few
+    # frames read then are refused, everything after is accepted
+    n_jump = st.reasons.get("seq_jump", 0)
+    assert got[410:] == fresh[n_jump:] and n_jump < 10
+    assert st.time_jumps == 0 and st.restarts == 0 and st.lost == fresh[n_jump] - 410
     assert np.all(np.diff([s.t_device for s in out]) > 0)
 
 

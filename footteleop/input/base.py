@@ -120,6 +120,9 @@ MAX_RATE_HZ = 20000.0
 #: Without a session id, a restart after a silence needs this many consecutive frames of the
 #: new sequence (the first CONFIRM - 1 are dropped as stale).
 CONFIRM = 3
+#: Sequence steps accepted since the anchor before the device's own mean period vouches for a
+#: device-time step (SequenceTracker: a gap the device numbered but the host never received).
+PERIOD_STEPS = 16
 
 
 class SequenceTracker:
@@ -140,8 +143,19 @@ class SequenceTracker:
 
     Device time ``t_us`` (u32 microseconds) is unwrapped: forward steps below 2**31 advance the
     clock, so a device that runs past 71.6 min keeps a monotonic ``t_device``. A step backwards
-    (>= 2**31 modulo 2**32) or forward by more than the host time elapsed plus
-    ``max_time_jump`` s is refused ("time_jump", counted in ``time_jumps``).
+    (>= 2**31 modulo 2**32) is refused ("time_jump", counted in ``time_jumps``); so is a forward
+    step dt over d sequence steps beyond what either clock explains (:meth:`clock_plausible`):
+
+        dt > max(elapsed, 2 d T) + max_time_jump      (s)
+
+    elapsed the host time since the last accepted frame, T the device's mean period over the
+    frames accepted since the anchor ((t_us - t_us0) / (seq - seq0), once PERIOD_STEPS apart).
+    The 2 d T term is the device's own count: a host that drained a backlog (its last accepted
+    frame was already old when read) and then finds frames the device dropped meanwhile (a full
+    pty or UART buffer) sees the clock run ahead of its elapsed time by the backlog's age, and
+    the refused frames do not move the reference, so with the host-time bound alone every later
+    frame was refused too (a stream with session ids never recovers: issue 14). A clock that
+    jumps with the sequence going on one step at a time (d = 1) is still refused.
     """
 
     def __init__(self, stats: InputStats, window: int = 64,
@@ -163,6 +177,20 @@ class SequenceTracker:
         self._host_last = -math.inf     # host time of the newest accepted frame
         self._session: int | None = None
         self._cand: tuple | None = None  # (seq, t_us, session, run length) of a restart candidate
+        self._seq0 = 0                  # the anchor (first accepted frame): unwrapped seq, t_us
+        self._t_us0 = 0
+
+    def clock_plausible(self, d: int, dt: int, elapsed: float) -> bool:
+        """A forward device-time step ``dt`` (u32 us, modulo 2**32) over ``d`` sequence steps,
+        ``elapsed`` s of host time after the last accepted frame: within max(elapsed, 2 d T) +
+        max_time_jump (class docstring; T only once PERIOD_STEPS steps were accepted)."""
+        if dt >= HALF_U32:
+            return False
+        lim = elapsed
+        n = self._seq - self._seq0
+        if n >= PERIOD_STEPS:
+            lim = max(lim, 2.0 * d * (self._t_us - self._t_us0) * 1e-6 / n)
+        return dt * 1e-6 <= lim + self.max_time_jump
 
     def accept(self, frame: Frame, t_host: float) -> Sample | None:
         st = self.stats
@@ -182,9 +210,9 @@ class SequenceTracker:
                 d = (frame.seq - self._last) % U32
                 dt = (frame.t_us - self._t_last) % U32
                 elapsed = t_host - self._host_last
-                if (d == 0 or d >= HALF_U32 or dt >= HALF_U32
+                if (d == 0 or d >= HALF_U32
                         or d - 1 > GAP_SLACK + MAX_RATE_HZ * elapsed
-                        or dt * 1e-6 > elapsed + self.max_time_jump):
+                        or not self.clock_plausible(d, dt, elapsed)):
                     # not a continuation after a silence: a restart only once CONFIRM frames of
                     # the new sequence follow one another (+1 each, clock forward) with no frame
                     # of the old one between (a host stall puts one stale frame at the head of
@@ -227,7 +255,7 @@ class SequenceTracker:
                 st.reject("seq_jump")
                 return None
             dt = (frame.t_us - self._t_last) % U32
-            if dt >= HALF_U32 or dt * 1e-6 > elapsed + self.max_time_jump:
+            if not self.clock_plausible(d, dt, elapsed):
                 st.time_jumps += 1
                 st.reject("time_jump")
                 return None
@@ -236,9 +264,9 @@ class SequenceTracker:
             self._seen = ((self._seen << d) | 1) & ((1 << 64) - 1)
             self._t_us += dt
         else:
-            self._seq = frame.seq
+            self._seq = self._seq0 = frame.seq
             self._seen = 1
-            self._t_us = frame.t_us
+            self._t_us = self._t_us0 = frame.t_us
         if frame.session is not None:
             self._session = frame.session
         self._cand = None                 # the current sequence goes on: no restart pending
