@@ -19,8 +19,8 @@ from footteleop.input.wire import encode_datagram
 from footteleop.teleop import Pipeline
 from footteleop.teleop.live import KeyReader, LiveConfig, LiveLoop, theoretical_kinematic
 
-from test_live_helpers import (RawUdpDevice, Trace, datagrams, free_udp_port, profile, run_in_thread,
-                               wait_settled, wait_until)
+from test_live_helpers import (RawUdpDevice, Trace, datagrams, free_udp_port, loop_state, profile,
+                               run_in_thread, wait_settled, wait_until)
 
 X = 0.6 * 0.02          # 60 % of the x workspace: well outside the 30 % zero band
 #: step every sample however late (a loaded test host runs a cycle in ms, not us, and would
@@ -98,7 +98,8 @@ def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
                         send_time=lambda td: em.send_time(td), on_cycle=tr)
         em.start()
         th, box = run_in_thread(loop, 600.0)
-        assert wait_until(_moved_by(loop, tr), timeout=120)
+        ok = wait_until(_moved_by(loop, tr), timeout=120)
+        assert ok, f"the arm did not move: {loop_state(loop, src, em)}"
         em.stop()                            # the stream ends here
         # drained, and the watchdog has seen the end of the stream
         wait_until(lambda: src.stats.received >= em.sent and loop.watchdog.tripped)
@@ -133,15 +134,20 @@ def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
 @pytest.mark.parametrize("fmt", ["binary", "ascii"])
 def test_pty_serial_1khz_drives_the_arm(dev, scene, fmt):
     t, F = profile(dev, DRIVE_LONG)
+    # the pipeline first: the device writes from em.start() on, and a pty holds ~0.4 s of
+    # frames; built in between (0.3-0.7 s on a slow VM) the rest window the tare needs was
+    # dropped and the tare found its still window with the foot at X (then the arm never moves;
+    # before the tracker fix the stream was also refused for good: test_input_tracking.py)
+    pipeline = make_pipeline(dev, scene)
     em = Emulator(t, F, "pty", rate=1000.0, spin=0.0, format=fmt)
     em.start()
     try:
         with open_input(f"serial://{em.path}?format={fmt}") as src:
             tr = Trace()
-            loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1, max_lag=LAG),
-                            on_cycle=tr)
+            loop = LiveLoop(src, pipeline, LiveConfig(auto_engage=0.1, max_lag=LAG), on_cycle=tr)
             th, box = run_in_thread(loop, 600.0)
-            assert wait_until(_moved_by(loop, tr), timeout=120)
+            ok = wait_until(_moved_by(loop, tr), timeout=120)
+            assert ok, f"the arm did not move: {loop_state(loop, src, em)}"
             em.stop()                        # the stream ends here
             # until everything the emulator wrote was read (or nothing more comes)
             wait_settled(lambda: src.stats.received + src.stats.lost >= em.sent - 20,
@@ -187,7 +193,8 @@ def test_watchdog_holds_and_restarted_stream_waits_for_the_operator(dev, scene):
             return loop.engaged
         # operator engages after the tare (0.5 s rest), until the foot has moved the arm
         moved_1 = _moved_by(loop, tr)
-        assert wait_until(lambda: press(b"c") and moved_1(), timeout=120, poll=0.5)
+        ok = wait_until(lambda: press(b"c") and moved_1(), timeout=120, poll=0.5)
+        assert ok, f"the arm did not move: {loop_state(loop, src, em)}"
         em.stop()
         t_stop = time.perf_counter()
         # stream gone: the watchdog trips (50 ms); then some held cycles

@@ -127,3 +127,31 @@ def wait_settled(cond, count, timeout: float = 60.0, idle: float = 1.0) -> bool:
         elif time.monotonic() - since > idle:
             break
     return bool(cond())
+
+
+def loop_state(loop, src=None, em=None) -> dict:
+    """What a live test needs to say when the arm did not move: the loop's clutch and tare, the
+    pipeline's hold, refusal, watchdog and guard state, the input's counters (diagnostics only)."""
+    p = loop.pipeline
+    out = loop.out
+    cl = p.command.clutch
+    st = {"cycles": loop.cycles, "n_samples": loop.n_samples, "tared": loop.tared,
+          "f0": None if loop.f0 is None else np.round(loop.f0, 3).tolist(),
+          "engaged": loop.engaged, "engages": loop.engages,
+          "engage_refusals": getattr(loop, "refusals", 0), "back_since": loop._back_since,
+          "watchdog": {"tripped": loop.watchdog.tripped, "trips": loop.watchdog.trips},
+          "pipeline_holds": dict(loop.pipeline_holds),
+          "reason": None if out is None else out.reason,
+          "hold": None if out is None else out.hold,
+          "engage_refusal": p.engage_refusal(), "clutch_holds": dict(cl.holds),
+          "guard_faults": dict(p.guard.faults), "brakes": p.holds.brakes,
+          "braking": p.holds.braking, "monitor_tripped": p.holds.monitor.tripped,
+          "r_target": None if out is None else np.round(out.r_target, 4).tolist(),
+          "last_forces": None if loop._last_forces is None else
+          np.round(loop._last_forces, 3).tolist(),
+          "stale_skipped": loop.stale_skipped, "coalesced": loop.coalesced}
+    if src is not None:
+        st["input"] = src.stats.as_dict()
+    if em is not None:
+        st["emulator"] = {"sent": em.sent, "dropped": em.dropped}
+    return st
