@@ -127,10 +127,6 @@ def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
     assert "pipeline" in rep and rep["pipeline"]["faults"] == {}
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known (issue 14, seen after the joint-brake merge on 16 Dec): in 1 of 3 whole-file runs on "
-    "a quiet VM (and once under load) the arm did not move within 120 s over the pty, both "
-    "formats, while the UDP twin and this test alone pass; cause not found"))
 @pytest.mark.parametrize("fmt", ["binary", "ascii"])
 def test_pty_serial_1khz_drives_the_arm(dev, scene, fmt):
     t, F = profile(dev, DRIVE_LONG)
