@@ -240,3 +240,31 @@ def test_a_lower_stop_is_taken(parts, tmp_path):
     p = Pipeline(model, device=dev, scene=scene, sample_hz=1000.0, config=cfg)
     np.testing.assert_array_equal(p.holds.brake.a_max, A_RATED * 0.5)
     assert p.report()["stop_joint_j_max"] == (J_RATED * 0.5).tolist()
+
+
+def test_after_a_hold_the_shadow_and_the_smoother_resume_bit_for_bit_equal(parts):
+    """A hold that keeps the command at the arm (here the deadman) resets the pipeline's smoother
+    at rest where the arm stopped, and the shadow (the unclamped Ruckig of the command,
+    teleop/tracking.py) with it. Ruckig's plan is not continuous in its start state: a shadow
+    that reached the held command by its own arithmetic (1e-16 away) once took a 0.76 s plan
+    where the smoother took 0.59 s and drifted 0.027 rad with nothing flagged (subject 01's
+    window, tests/test_tracking_windup.py). Equal states give equal plans: the two must agree
+    exactly, from the end of the hold until the first saturation clamp."""
+    dev, _, _ = parts
+    Q, k_hold, k_rest, p = stop_run(parts, "deadman", n_after=800)
+    sm, sh = p.trajectory.smoother, p.tracking.shadow.smoother
+    for a, b in zip(sm.state, sh.state):
+        np.testing.assert_array_equal(a, b)
+    w = dev.workspace
+    f_on = np.asarray(dev.forces_from_intent(0.6 * w[0], 0.4 * w[1], 0.0, -0.5 * w[3]), float)
+    t = p.out.t
+    n_cmp = 0
+    for k in range(1, 1500):
+        o = p.step(f_on, t + k * DT)               # the foot back on: re-latch, then drive
+        if o.reason:
+            continue
+        if o.saturated.any():
+            break
+        np.testing.assert_array_equal(o.r_smoothed, o.r)
+        n_cmp += 1
+    assert n_cmp > 300 and np.abs(o.r - p.holds.achieved(Q[-1])[0]).max() > 0.01   # it drove

@@ -62,19 +62,18 @@ def saturated_run(episode):
     return _replay(episode)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known (issue 11, found at the merge of the joint brake): after the deadman hold that ends "
-    "at cycle 28059 the two re-sync (equal to 1e-9 over 10 driving cycles), then from cycle "
-    "30580 on they drift apart smoothly (pan, up to 0.027) with no clamp, hold or saturation "
-    "flagged: either a state the resync check cannot see (acceleration) or Ruckig's profile "
-    "switching on states 1e-9 apart. Passed (35,710 cycles, 4.2e-8) before the brake merge."))
 def test_shadow_equals_the_smoother_between_clamps_and_holds(saturated_run):
     """The shadow (the unclamped Ruckig of the command, teleop/tracking.py) equals the pipeline's
     smoother except after a saturation clamp or a hold (a hold brakes the pipeline's smoother to
     rest, teleop/holds.py; the shadow follows the command law). Holds begin at cycle 0, so
     "before the first clamp or hold" would check 300 cycles; instead every cycle after a re-sync
-    (equal to 1e-9 for 10 cycles) and before the next clamp or hold must stay equal (1e-6:
-    Ruckig re-plans from states 1e-16 apart), and that must cover most driving cycles."""
+    (equal to 1e-9 for 10 cycles) and before the next clamp or hold must stay equal (1e-6), and
+    that must cover most driving cycles. Found at the brake merge: after the deadman hold ending
+    at cycle 28059 the two were 1e-16 apart, and at cycle 30520 Ruckig planned 0.59 s for one and
+    0.76 s for the other (its plan is not continuous in the start state), so they drifted 0.027
+    rad apart unflagged; seen only with some BLAS kernels (OPENBLAS_CORETYPE=Nehalem here), as the
+    fitted mapping's last bits set the trajectory. A hold that keeps the command at the arm now
+    resets both smoothers to one state (teleop/holds.py): measured 0.0 on every checked cycle."""
     _, res = saturated_run
     drv = res.reason == ""
     assert shadow_in_sync_cycles(res, drv) > 0.5 * drv.sum()

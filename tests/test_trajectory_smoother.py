@@ -101,3 +101,24 @@ def test_from_scene_config():
     traj = load_scene().trajectory
     s = smoother_from_config(traj)
     assert s.dt == traj["dt"] and s.v_max[0] == pytest.approx(np.radians(30.0)) and s.v_max[2] == 0.05
+
+
+def test_reset_plans_afresh_from_the_state_set():
+    """Ruckig re-plans only when its input differs from what its last plan predicts; a reset to
+    exactly that state must still plan afresh, so a reset smoother equals a new one set to the
+    same state, bit for bit (the holds reset the pipeline's smoother and its shadow together,
+    teleop/holds.py; a continued old plan differs in the last bits: 3.6e-15 here)."""
+    lim = ([0.5236, 0.5236, 0.05, 1.5708], [2.0944, 2.0944, 0.25, 6.2832],
+           [20.944, 20.944, 2.5, 62.832])
+    target = [0.24, -0.1, 0.12, 0.7]
+    s1 = Smoother(4, 1e-3, *lim)
+    for _ in range(57):                      # mid-plan: accelerating on every DOF
+        s1.step(target)
+    state = s1.state
+    assert np.abs(state[1]).min() > 0
+    s1.reset(*state)
+    s2 = Smoother(4, 1e-3, *lim)
+    s2.reset(*state)
+    for _ in range(400):
+        for a, b in zip(s1.step(target), s2.step(target)):
+            np.testing.assert_array_equal(a, b)

@@ -9,7 +9,12 @@
   ``[stop]``). The RCM coordinates r, dr reported meanwhile are those the arm achieves (FK of the
   command), and ``rcm_error`` is measured at the braked command. A brake that started runs to
   rest even if the hold lifts meanwhile; at rest the smoother is reset there (zero velocity), so
-  it resumes from where the arm stopped, within its operating limits.
+  it resumes from where the arm stopped, within its operating limits. Where the command is
+  held at the arm (every hold but ``fault``), the shadow smoother of teleop/tracking.py is reset
+  to the same state at the same moment, so the two resume bit for bit equal: Ruckig's plan is
+  not continuous in its start state (pantor/ruckig#204), and a shadow that had converged to the
+  held command by its own arithmetic (1e-16 away) once took a 0.76 s plan where the smoother
+  took 0.59 s, and drifted 0.027 rad from it with nothing flagged.
 * **At rest and held, the joints are frozen**: the IK is not stepped at all (dq = 0 exactly), so
   its posture and limit terms cannot move the arm in the nullspace of the held RCM target.
 * While held (except ``fault``), the command law's output is kept at the achieved position, so
@@ -131,6 +136,10 @@ class HoldStage:
                 tr.velocity[:] = 0.0
                 tr.smoother.reset(r, self._zero, self._zero)
                 self.synced = True
+                if held and (co.reason != "fault" or self.monitor.tripped):
+                    # the operator's command is held at the arm (below), and so is its
+                    # unclamped twin (teleop/tracking.py): both smoothers resume from one state
+                    self._shadow_at(r)
         if held and (co.reason != "fault" or self.monitor.tripped):
             law = p.command.law
             # the re-latch at engage takes law.r as r0: where the arm stopped (a fault hold
@@ -138,6 +147,12 @@ class HoldStage:
             np.minimum(np.maximum(tr.position, law.lo), law.hi, out=law.r)
         self.last_frozen = frozen
         return True
+
+    def _shadow_at(self, r) -> None:
+        """Reset the pipeline's shadow smoother (teleop/tracking.py), if any, at rest at r."""
+        tracking = getattr(self.p, "tracking", None)
+        if tracking is not None:
+            tracking.reset(r)
 
     def _correct(self, q, dq1) -> None:
         """The command of this braking cycle: the brake's straight line q_b plus an RCM
@@ -206,6 +221,7 @@ class HoldStage:
             p.trajectory.smoother.reset(r)
             p.trajectory.position[:] = r
             p.trajectory.velocity[:] = 0.0
+            self._shadow_at(r)        # the command is held there from now on (brake_step)
             self.braking = False
             self.brake.active = False
             self.synced = True

@@ -79,5 +79,6 @@ class CommandTracking:
         return self.e_raw, self.roll_raw, self.e_s, self.roll_s
 
     def reset(self, r) -> None:
+        """The shadow at rest at ``r`` (4,): where a hold keeps the command (teleop/holds.py)."""
         if self.shadow is not None:
             self.shadow.smoother.reset(np.asarray(r, float))

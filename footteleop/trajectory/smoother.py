@@ -67,7 +67,10 @@ class Smoother:
         self.reset(np.zeros(self.dofs) if position is None else position)
 
     def reset(self, position, velocity=None, acceleration=None) -> None:
-        """Set the state (position; velocity and acceleration default to 0)."""
+        """Set the state (position; velocity and acceleration default to 0). Ruckig plans
+        afresh at the next step: it re-plans only when its input differs from what its last plan
+        predicts, so a state set here that happened to match would have continued that plan."""
+        self._otg.reset()
         inp = self._inp
         z = np.zeros(self.dofs)
         p = np.asarray(position, float).reshape(self.dofs)
