@@ -8,7 +8,7 @@ kinematic method alone) adjusts. Subject k (1..10) has seed ``COHORT_V2_SEED_BAS
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +78,9 @@ class PopulationV2:
     replace_angle_deg: float = 5.0                # the foot is put back after a break
     replace_heel_m: float = 0.015
     replace_lateral_m: float = 0.005
+    replace_var: tuple = (1.0, 1.0)               # per-subject scale of the re-placement sds, uniform
+    replace_by_skill: tuple = (1.0, 1.0)          # scale of the re-placement sds at the top, bottom skill
+    session_var: tuple = (1.0, 1.0)               # per-subject scale of the shift and reach sds, uniform
     # unit tolerances (manufacturer-like)
     spring_rate_sd: float = 0.04                  # relative, clipped at +-10 %
     hinge_sd_m: float = 1.5e-4
@@ -170,7 +173,7 @@ def draw_params_v2(seed: int, pop: PopulationV2 | None = None, subject: str | No
         session_drop=u(pop.session_drop),
     )
     unit = draw_unit(rng, pop)
-    return SubjectParamsV2(
+    p = SubjectParamsV2(
         subject=subject or f"seed{seed}",
         seed=int(seed),
         stature=H,
@@ -190,6 +193,13 @@ def draw_params_v2(seed: int, pop: PopulationV2 | None = None, subject: str | No
         tremor_amp=u(pop.tremor_amp),
         tremor_hz=u(pop.tremor_hz),
     )
+    # drawn last so that every other parameter keeps its draw
+    rv, sv = u(pop.replace_var), u(pop.session_var)
+    w = (pop.skill[1] - skill) / (pop.skill[1] - pop.skill[0]) if pop.skill[1] > pop.skill[0] else 0.0
+    rv *= pop.replace_by_skill[0] + w * (pop.replace_by_skill[1] - pop.replace_by_skill[0])
+    return replace(p, session_shift_sd=sv * p.session_shift_sd, session_reach_sd=sv * p.session_reach_sd,
+                   replace_angle_sd=rv * p.replace_angle_sd, replace_heel_sd=rv * p.replace_heel_sd,
+                   replace_lateral_sd=rv * p.replace_lateral_sd)
 
 
 #: The population of the shipped cohort v2 (docs/subjects.md, "v2: realism procedure").
