@@ -146,11 +146,26 @@ def test_guide_friction_makes_hysteresis():
 # ------------------------------------------------------------------------- pinned kinematic table
 #: docs/subjects.md, "v2: realism procedure" (kinematic, fit on set 1, shipped cohort v2), % mean, sd
 PINNED = {
-    "calibration": {"set1": (69.2, 17.5), "set2": (66.8, 12.4), "set3": (56.6, 10.7)},
-    "block": {"set1": (69.2, 17.5), "set2": (65.6, 12.9), "set3": (58.4, 10.4)},
+    "calibration": {"set1": (69.2, 17.5), "set2": (63.1, 16.6), "set3": (56.5, 10.4)},
+    "block": {"set1": (69.2, 17.5), "set2": (61.6, 17.7), "set3": (58.6, 10.4)},
 }
 #: per subject, calibration scales, % (sets 1-3): the fast pin
-PINNED_SUBJECTS = {1: (98, 90, 61), 10: (52, 57, 37)}
+PINNED_SUBJECTS = {1: (98, 90, 60), 6: (54, 36, 57), 10: (52, 54, 37)}
+
+
+def test_foot_replacement_is_less_precise_for_less_skilled_subjects():
+    """One proprioceptive acuity: the re-placement sds scale from 0.5 (top skill) to 2.5 (bottom
+    skill) x the population's, so they fall as the subject's correction fractions rise."""
+    from footteleop.subjects.v2.cohort import COHORT_V2_POPULATION as pop
+
+    ps = cohort_params_v2()
+    scale = np.array([p.replace_angle_sd / (pop.replace_angle_deg * DEG) for p in ps])
+    assert np.all((scale >= 0.5) & (scale <= 2.5)) and np.ptp(scale) > 1.0
+    for p, s in zip(ps, scale):
+        assert abs(p.replace_heel_sd - s * pop.replace_heel_m) < 1e-12
+        assert abs(p.replace_lateral_sd - s * pop.replace_lateral_m) < 1e-12
+    comp = [np.mean(np.asarray(p.habits.comp)[~np.eye(4, dtype=bool)]) for p in ps]
+    assert np.corrcoef(comp, scale)[0, 1] < -0.8
 
 
 @pytest.mark.parametrize("k", sorted(PINNED_SUBJECTS))

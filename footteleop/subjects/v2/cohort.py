@@ -8,7 +8,7 @@ kinematic method alone) adjusts. Subject k (1..10) has seed ``COHORT_V2_SEED_BAS
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -78,9 +78,9 @@ class PopulationV2:
     replace_angle_deg: float = 5.0                # the foot is put back after a break
     replace_heel_m: float = 0.015
     replace_lateral_m: float = 0.005
-    replace_var: tuple = (1.0, 1.0)               # per-subject scale of the re-placement sds, uniform
-    replace_by_skill: tuple = (1.0, 1.0)          # scale of the re-placement sds at the top, bottom skill
-    session_var: tuple = (1.0, 1.0)               # per-subject scale of the shift and reach sds, uniform
+    #: scale of the three re-placement sds at the top and the bottom of the skill range, linear
+    #: in the subject's skill (one proprioceptive acuity: correcting and re-placing unseen)
+    replace_by_skill: tuple = (0.5, 2.5)
     # unit tolerances (manufacturer-like)
     spring_rate_sd: float = 0.04                  # relative, clipped at +-10 %
     hinge_sd_m: float = 1.5e-4
@@ -173,7 +173,10 @@ def draw_params_v2(seed: int, pop: PopulationV2 | None = None, subject: str | No
         session_drop=u(pop.session_drop),
     )
     unit = draw_unit(rng, pop)
-    p = SubjectParamsV2(
+    lo, hi = pop.skill
+    w = (hi - skill) / (hi - lo) if hi > lo else 0.0          # 0 at the top skill, 1 at the bottom
+    rs = pop.replace_by_skill[0] + w * (pop.replace_by_skill[1] - pop.replace_by_skill[0])
+    return SubjectParamsV2(
         subject=subject or f"seed{seed}",
         seed=int(seed),
         stature=H,
@@ -186,20 +189,13 @@ def draw_params_v2(seed: int, pop: PopulationV2 | None = None, subject: str | No
         rest=u(pop.rest),
         session_shift_sd=pop.session_shift_sd,
         session_reach_sd=pop.session_reach_sd,
-        replace_angle_sd=pop.replace_angle_deg * DEG,
-        replace_heel_sd=pop.replace_heel_m,
-        replace_lateral_sd=pop.replace_lateral_m,
+        replace_angle_sd=rs * pop.replace_angle_deg * DEG,
+        replace_heel_sd=rs * pop.replace_heel_m,
+        replace_lateral_sd=rs * pop.replace_lateral_m,
         motor_noise=u(pop.motor_noise),
         tremor_amp=u(pop.tremor_amp),
         tremor_hz=u(pop.tremor_hz),
     )
-    # drawn last so that every other parameter keeps its draw
-    rv, sv = u(pop.replace_var), u(pop.session_var)
-    w = (pop.skill[1] - skill) / (pop.skill[1] - pop.skill[0]) if pop.skill[1] > pop.skill[0] else 0.0
-    rv *= pop.replace_by_skill[0] + w * (pop.replace_by_skill[1] - pop.replace_by_skill[0])
-    return replace(p, session_shift_sd=sv * p.session_shift_sd, session_reach_sd=sv * p.session_reach_sd,
-                   replace_angle_sd=rv * p.replace_angle_sd, replace_heel_sd=rv * p.replace_heel_sd,
-                   replace_lateral_sd=rv * p.replace_lateral_sd)
 
 
 #: The population of the shipped cohort v2 (docs/subjects.md, "v2: realism procedure").
