@@ -201,7 +201,8 @@ def test_a_unit_within_tolerance_is_not_refused_by_the_closure_check():
     """The v2 virtual subjects are read through units with manufacturing tolerances (spring
     rate, hinges, cell gain, cross-talk, friction; docs/subjects.md): the nominal FK does not
     close on their readings. A fixed 1 mm refused 18647 samples of the ten v2 recordings (all
-    bottomed); 1 mm + 0.15 x the largest deflection refuses 3 (measured), v1 none either way
+    bottomed); 1 mm + 0.15 x the largest deflection refuses 3 (measured; on the cohort v2
+    regenerated on 21 Dec: 18459 and 2 of 46534 bottomed samples), v1 none either way
     (three v1 subjects here; all ten: 0 of 50610 bottomed samples)."""
     for folder, most, subjects in (("subjects", 0, (1, 5, 9)), ("subjects_v2", 10, range(1, 11))):
         res, tol = _bottomed_residuals(folder, subjects)
