@@ -1,9 +1,12 @@
 """The shipped cohort v2: ten subjects drawn from published anthropometric ranges, each on its own unit.
 
 :class:`PopulationV2` holds the distributions (sources in docs/subjects.md, "v2"); the habit
-distributions (synergy shares, correction skill, reach) are the only ones without a published
-source and the only ones the realism procedure (``python -m footteleop.subjects.tune_v2``, the
-kinematic method alone) adjusts. Subject k (1..10) has seed ``COHORT_V2_SEED_BASE + k``.
+distributions (synergy shares, correction skill, reach, the after-break changes) are the only ones
+without a published source and the only ones the realism procedure
+(``python -m footteleop.subjects.tune_v2``, the kinematic method alone) adjusts. The foot's
+re-placement sds after a break scale linearly with the subject's skill s ~ U(lo, hi),
+``replace_by_skill[0] + (hi - s) / (hi - lo) (replace_by_skill[1] - replace_by_skill[0])``
+(dimensionless; one proprioceptive acuity for correcting and for putting the foot back unseen). Subject k (1..10) has seed ``COHORT_V2_SEED_BASE + k``.
 """
 
 from __future__ import annotations
@@ -78,6 +81,9 @@ class PopulationV2:
     replace_angle_deg: float = 5.0                # the foot is put back after a break
     replace_heel_m: float = 0.015
     replace_lateral_m: float = 0.005
+    #: scale of the three re-placement sds at the top and the bottom of the skill range, linear
+    #: in the subject's skill (one proprioceptive acuity: correcting and re-placing unseen)
+    replace_by_skill: tuple = (0.5, 2.5)
     # unit tolerances (manufacturer-like)
     spring_rate_sd: float = 0.04                  # relative, clipped at +-10 %
     hinge_sd_m: float = 1.5e-4
@@ -170,6 +176,9 @@ def draw_params_v2(seed: int, pop: PopulationV2 | None = None, subject: str | No
         session_drop=u(pop.session_drop),
     )
     unit = draw_unit(rng, pop)
+    lo, hi = pop.skill
+    w = (hi - skill) / (hi - lo) if hi > lo else 0.0          # 0 at the top skill, 1 at the bottom
+    rs = pop.replace_by_skill[0] + w * (pop.replace_by_skill[1] - pop.replace_by_skill[0])
     return SubjectParamsV2(
         subject=subject or f"seed{seed}",
         seed=int(seed),
@@ -183,9 +192,9 @@ def draw_params_v2(seed: int, pop: PopulationV2 | None = None, subject: str | No
         rest=u(pop.rest),
         session_shift_sd=pop.session_shift_sd,
         session_reach_sd=pop.session_reach_sd,
-        replace_angle_sd=pop.replace_angle_deg * DEG,
-        replace_heel_sd=pop.replace_heel_m,
-        replace_lateral_sd=pop.replace_lateral_m,
+        replace_angle_sd=rs * pop.replace_angle_deg * DEG,
+        replace_heel_sd=rs * pop.replace_heel_m,
+        replace_lateral_sd=rs * pop.replace_lateral_m,
         motor_noise=u(pop.motor_noise),
         tremor_amp=u(pop.tremor_amp),
         tremor_hz=u(pop.tremor_hz),
