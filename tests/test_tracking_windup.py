@@ -102,10 +102,41 @@ def test_worst_episode_against_the_operator(saturated_run):
     assert rep["roll_error_deg"]["p99"] <= 2.0
 
 
-def test_without_saturation_the_reference_runs_away(episode):
-    """The window is a real episode: without the saturation the IK loses the tip."""
-    _, res = _replay(episode, saturation=False)
-    assert res.tip_error.max() > 10e-3
+@pytest.fixture(scope="module")
+def base_075_scene(tmp_path_factory):
+    """The scene as shipped until 21 Dec: the foot arm's base at 0.75 m, tilt floor -25 deg."""
+    import re
+    import shutil
+
+    from footteleop.paths import robots_dir
+    from footteleop.robot import load_scene
+
+    d = tmp_path_factory.mktemp("robots075") / "robots"
+    shutil.copytree(robots_dir(), d)
+    text = (d / "scene.toml").read_text()
+    text, n1 = re.subn(r"(?m)^base_xyz = \[0\.80, 0\.0, 0\.65\]", "base_xyz = [0.80, 0.0, 0.75]", text)
+    text, n2 = re.subn(r"(?m)^tilt = \[-20\.0, 25\.0\]", "tilt = [-25.0, 25.0]", text)
+    assert n1 == n2 == 1
+    (d / "scene.toml").write_text(text)
+    return load_scene(d / "scene.toml")
+
+
+def test_with_the_old_base_the_window_is_a_real_episode(episode, base_075_scene):
+    """The same window with the base at 0.75 m is one the arm cannot follow: without the
+    saturation the IK loses the tip; with it the reference is held back (saturated cycles
+    counted) and the mapping never shifts. This is what the base change fixed."""
+    rec, model, sub = episode
+    runs = {}
+    for sat in (False, True):
+        p = Pipeline.from_recording(rec, subject_model=model, scene=base_075_scene)
+        p.saturation.enabled = sat
+        runs[sat] = p.run(sub)
+    assert runs[False].tip_error.max() > 10e-3
+    rep = runs[True].report
+    print("\nbase 0.75 m: saturated", rep["saturated_fraction"], "tip vs smoothed",
+          rep["command_tracking_error_smoothed_mm"])
+    assert rep["saturated_fraction"] > 0.01 and rep["mapping_shifts"] == 0
+    assert rep["command_tracking_error_smoothed_mm"]["p99"] > 5.0
 
 
 def _law():
