@@ -30,6 +30,11 @@ LAG = 5.0
 DRIVE = [(0.9, (0, 0, 0, 0)), (0.8, (X, 0, 0, 0)), (0.7, (X, 0, 0, 0))]
 #: the same with a long hold: the tests end the stream once the arm has moved
 DRIVE_LONG = DRIVE[:2] + [(60.0, (X, 0, 0, 0))]
+#: pushes repeated (3 s at X, 1.5 s at rest, for ~60 s): a host stall that trips the watchdog
+#: makes the auto re-engage latch the foot's pose as the new zero (as it must), so one long push
+#: that a trip interrupted never moves the arm again (seen in a loaded whole-suite run: 36
+#: trips, the arm at 0.0012 rad); the next push does
+DRIVE_REPEAT = DRIVE[:2] + [(3.0, (X, 0, 0, 0)), (1.5, (0, 0, 0, 0))] * 13
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +95,7 @@ def _moved_by(loop, tr, amount=0.06):
 
 
 def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
-    t, F = profile(dev, DRIVE_LONG)
+    t, F = profile(dev, DRIVE_REPEAT)
     with open_input("udp://127.0.0.1:0") as src:
         em = Emulator(t, F, f"udp://127.0.0.1:{src.address[1]}", rate=1000.0, spin=0.0)
         tr = Trace()
@@ -129,7 +134,7 @@ def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
 
 @pytest.mark.parametrize("fmt", ["binary", "ascii"])
 def test_pty_serial_1khz_drives_the_arm(dev, scene, fmt):
-    t, F = profile(dev, DRIVE_LONG)
+    t, F = profile(dev, DRIVE_REPEAT)
     # the pipeline first: the device writes from em.start() on, and a pty holds ~0.4 s of
     # frames; built in between (0.3-0.7 s on a slow VM) the rest window the tare needs was
     # dropped and the tare found its still window with the foot at X (then the arm never moves;
@@ -170,7 +175,7 @@ def test_pty_serial_1khz_drives_the_arm(dev, scene, fmt):
 def test_watchdog_holds_and_restarted_stream_waits_for_the_operator(dev, scene):
     """Stream stops -> trip, arm held; a new stream (device restarted, another foot pose)
     does not move the arm until the operator's key re-engages; then the foot drives again."""
-    t1, F1 = profile(dev, DRIVE_LONG)
+    t1, F1 = profile(dev, DRIVE_REPEAT)
     # second stream: starts at the pose the first ended in, then the foot goes left (and stays)
     t2, F2 = profile(dev, [(0.001, (X, 0, 0, 0)), (0.6, (X, 0, 0, 0)), (1.2, (-X, 0, 0, 0)),
                            (60.0, (-X, 0, 0, 0))])
@@ -361,3 +366,12 @@ def test_bad_frames_never_move_the_arm_and_are_counted(dev, scene):
     assert rep["input"]["received"] == n_valid
     # the end of the stream trips it; a host stall under heavy load may add a (re-engaged) one
     assert rep["watchdog_trips"] >= 1
+
+
+@pytest.fixture(autouse=True)
+def _no_loop_outlives_its_test():
+    """A failed assertion must not leave a 1 kHz loop thread running into the next test."""
+    from test_live_helpers import stop_leftover_loops
+
+    yield
+    stop_leftover_loops()

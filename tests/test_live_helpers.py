@@ -95,12 +95,31 @@ def datagrams(F, seq0=0, rate=1000.0):
     return [encode_datagram(seq0 + k, int(k * 1e6 / rate), f) for k, f in enumerate(F)]
 
 
+#: loops started by run_in_thread and not yet stopped (stop_leftover_loops ends them)
+_RUNNING: list = []
+
+
 def run_in_thread(loop, duration):
     box = {}
     th = threading.Thread(target=lambda: box.setdefault("report", loop.run(duration)),
                           daemon=True)
     th.start()
+    _RUNNING.append((loop, th))
     return th, box
+
+
+def stop_leftover_loops(timeout: float = 30.0) -> int:
+    """Stop every loop a test left running (an assertion that failed before ``loop.stop()``):
+    otherwise its thread reads a closed source at 1 kHz for the rest of its duration, holds the
+    GIL and starves the next tests (one failure then cascades). Returns how many were running."""
+    n = 0
+    while _RUNNING:
+        loop, th = _RUNNING.pop()
+        if th.is_alive():
+            n += 1
+            loop.stop()
+            th.join(timeout)
+    return n
 
 
 def wait_until(cond, timeout: float = 60.0, poll: float = 0.005) -> bool:

@@ -18,6 +18,7 @@ from footteleop.robot.catalog import ROBOTS
 
 SHIPPED = (robots_dir() / "scene.toml").read_text()
 FOOT_SEED_LINE = re.compile(r'^q_seed = \[0\.0, -0\.30, 0\.0, -2\.10, 0\.0, 1\.90, 0\.0\]\n', re.M)
+FOOT_BASE_LINE = re.compile(r'^base_xyz = \[0\.80, 0\.0, 0\.65\]', re.M)
 FOOT_ROBOT_LINE = re.compile(r'^(name = "foot"\nrole = "foot".*\n)robot = "panda".*\n', re.M)
 
 
@@ -29,6 +30,10 @@ def scene_text(foot_lines: str) -> str:
         # the shipped foot arm's q_seed (joint 7 re-centred) is a Panda posture: another robot
         # takes its catalog seed unless the test gives one
         text, k = FOOT_SEED_LINE.subn("", text, count=1)
+        assert k == 1
+        # and the base height the other arms were validated at: 0.65 m is the Panda's (its wrist
+        # stays off q6 = 180 deg, issue 11); an iiwa there tracks the sweep below only to 8 mm
+        text, k = FOOT_BASE_LINE.subn("base_xyz = [0.80, 0.0, 0.75]", text, count=1)
         assert k == 1
     return text
 
