@@ -21,6 +21,7 @@ from footteleop.teleop.live import KeyReader, LiveConfig, LiveLoop, theoretical_
 
 from test_live_helpers import (RawUdpDevice, Trace, datagrams, free_udp_port, loop_state, profile,
                                run_in_thread, wait_settled, wait_until)
+from test_live_helpers import no_loop_outlives_its_test  # noqa: F401 (autouse: stops leftover loops)
 
 X = 0.6 * 0.02          # 60 % of the x workspace: well outside the 30 % zero band
 #: step every sample however late (a loaded test host runs a cycle in ms, not us, and would
@@ -366,12 +367,3 @@ def test_bad_frames_never_move_the_arm_and_are_counted(dev, scene):
     assert rep["input"]["received"] == n_valid
     # the end of the stream trips it; a host stall under heavy load may add a (re-engaged) one
     assert rep["watchdog_trips"] >= 1
-
-
-@pytest.fixture(autouse=True)
-def _no_loop_outlives_its_test():
-    """A failed assertion must not leave a 1 kHz loop thread running into the next test."""
-    from test_live_helpers import stop_leftover_loops
-
-    yield
-    stop_leftover_loops()

@@ -10,6 +10,7 @@ import threading
 import time
 
 import numpy as np
+import pytest
 
 from footteleop.input.pacing import sleep_until
 from footteleop.input.wire import encode_datagram
@@ -120,6 +121,14 @@ def stop_leftover_loops(timeout: float = 30.0) -> int:
             loop.stop()
             th.join(timeout)
     return n
+
+
+@pytest.fixture(autouse=True)
+def no_loop_outlives_its_test():
+    """Autouse in the modules that import it: a failed assertion must not leave a 1 kHz loop
+    thread running into the next test."""
+    yield
+    stop_leftover_loops()
 
 
 def wait_until(cond, timeout: float = 60.0, poll: float = 0.005) -> bool:

@@ -50,9 +50,9 @@ def shadow_in_sync_cycles(res, drv, tight=1e-9, loose=1e-6, settle=10) -> int:
     return int((in_sync & drv).sum())
 
 
-def _replay(episode, saturation=True):
+def _replay(episode, saturation=True, scene=None):
     rec, model, sub = episode
-    p = Pipeline.from_recording(rec, subject_model=model)
+    p = Pipeline.from_recording(rec, subject_model=model, scene=scene)
     p.saturation.enabled = saturation
     return p, p.run(sub)
 
@@ -94,7 +94,8 @@ def test_worst_episode_against_the_operator(saturated_run):
     # pinned: the raw command leads by Ruckig's designed lag (tens of mm in fast moves)
     assert rep["command_tracking_error_mm"]["p99"] > 5.0
     # the goal (issue 11): tip vs the command's unclamped Ruckig trajectory p99 <= 1 mm, max <= 2
-    # mm (0.003 / 0.03 mm measured on 21 Dec; 32.8 / 40 mm with the base at 0.75 m)
+    # mm (0.0013 / 0.0077 mm measured on 21 Dec, 0 cycles saturated; 32.8 / 40 mm with the base
+    # at 0.75 m on 16 Dec's code)
     trk = rep["command_tracking_error_smoothed_mm"]
     print("\nsubject01 window: saturated", rep["saturated_fraction"], "tip vs smoothed", trk,
           "roll", rep["roll_error_deg"])
@@ -125,12 +126,7 @@ def test_with_the_old_base_the_window_is_a_real_episode(episode, base_075_scene)
     """The same window with the base at 0.75 m is one the arm cannot follow: without the
     saturation the IK loses the tip; with it the reference is held back (saturated cycles
     counted) and the mapping never shifts. This is what the base change fixed."""
-    rec, model, sub = episode
-    runs = {}
-    for sat in (False, True):
-        p = Pipeline.from_recording(rec, subject_model=model, scene=base_075_scene)
-        p.saturation.enabled = sat
-        runs[sat] = p.run(sub)
+    runs = {sat: _replay(episode, sat, base_075_scene)[1] for sat in (False, True)}
     assert runs[False].tip_error.max() > 10e-3
     rep = runs[True].report
     print("\nbase 0.75 m: saturated", rep["saturated_fraction"], "tip vs smoothed",

@@ -13,6 +13,7 @@ from footteleop.viewer.process import ViewerProcess
 from footteleop.viewer.shared import SharedState
 
 import viewer_fakes
+from test_live_helpers import no_loop_outlives_its_test  # noqa: F401 (autouse: stops leftover loops)
 
 ARMS = [("left", 7), ("right", 7), ("foot", 7)]
 
@@ -133,12 +134,3 @@ def test_the_live_loop_notices_a_stuck_viewer_once_and_keeps_stepping():
     assert len(stalled) == 1 and rep["viewer"]["notices"] == stalled
     assert rep["viewer"]["stalls"] == 1 and rep["loop"]["cycles"] > 200
     assert rep["deadlines"]["cycles"] == rep["loop"]["cycles"]
-
-
-@pytest.fixture(autouse=True)
-def _no_loop_outlives_its_test():
-    """A failed assertion must not leave a 1 kHz loop thread running into the next test."""
-    from test_live_helpers import stop_leftover_loops
-
-    yield
-    stop_leftover_loops()

@@ -126,6 +126,8 @@ class HoldStage:
             frozen = held
             if frozen:
                 self.frozen_cycles += 1
+        # the command is kept at the arm in every hold but a fault's (its references are kept)
+        at_arm = held and (co.reason != "fault" or self.monitor.tripped)
         if not self.synced:           # moved (or the hold began): r from where the arm is
             r, ik.rcm_error = self.achieved(ik.q)
             np.subtract(r, tr.position, out=tr.velocity)
@@ -136,11 +138,11 @@ class HoldStage:
                 tr.velocity[:] = 0.0
                 tr.smoother.reset(r, self._zero, self._zero)
                 self.synced = True
-                if held and (co.reason != "fault" or self.monitor.tripped):
+                if at_arm:
                     # the operator's command is held at the arm (below), and so is its
                     # unclamped twin (teleop/tracking.py): both smoothers resume from one state
                     self._shadow_at(r)
-        if held and (co.reason != "fault" or self.monitor.tripped):
+        if at_arm:
             law = p.command.law
             # the re-latch at engage takes law.r as r0: where the arm stopped (a fault hold
             # resumes with its references kept, docs/teleop.md, so its law.r stays)
