@@ -259,6 +259,12 @@ LATENCY_MD = [  # (row, label, goal names)
 ]
 
 
+def _pct(x: float) -> str:
+    """A percentage for the tables: two significant digits, but never in exponent form
+    (99.55 -> '99.6', not '1e+02')."""
+    return f"{x:.3g}" if x >= 10 else f"{x:.2g}"
+
+
 def results_markdown(lat: dict, acc: dict) -> list[str]:
     """The README's results section (markdown), with the machine it was measured on."""
     m = lat["machine"]
@@ -288,7 +294,7 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
                 extra = f"; p99.9 {_us(r['p999'])}"
             if r.get("deadline_miss_fraction") is not None:
                 extra += (f"; deadline misses {r['deadline_misses']:,} of {r['n']:,}"
-                          f" ({100 * r['deadline_miss_fraction']:.2g} %)")
+                          f" ({_pct(100 * r['deadline_miss_fraction'])} %)")
             out.append(f"| {label} (`{name}`) | {_us(r['median'])} | {_us(r['p99'])}{extra} | {_us(r['max'])} "
                        f"| {text} | {met} |")
         else:
