@@ -83,6 +83,17 @@ def apply_scale(r: np.ndarray, hi: np.ndarray, lo: np.ndarray) -> np.ndarray:
     return np.where(r >= 0, r / hi, r / lo)
 
 
+def scale_one(r: list, hi: np.ndarray, lo: np.ndarray) -> list:
+    """``apply_scale`` of one sample, r 4 Python floats -> 4 floats (the same divisions, so the
+    same bits; NaN takes the ``lo`` branch as in ``np.where``). Unrolled: on 4 numbers a loop
+    or a zip costs more than the arithmetic."""
+    a, b, c, d = r
+    h0, h1, h2, h3 = hi.tolist()
+    l0, l1, l2, l3 = lo.tolist()
+    return [a / h0 if a >= 0.0 else a / l0, b / h1 if b >= 0.0 else b / l1,
+            c / h2 if c >= 0.0 else c / l2, d / h3 if d >= 0.0 else d / l3]
+
+
 class Mapping:
     """Base class: subclasses implement ``_fit_raw(cal, device, F, home)`` and ``_raw(F, home)``.
 
@@ -169,19 +180,30 @@ class Mapping:
         return apply_scale(self.raw(forces, home), self.hi, self.lo)
 
     def step(self, force) -> np.ndarray:
-        """One sample (8,) -> (4,), identical to ``transform`` (against the current home).
+        """One sample (8,) -> (4,), equal to ``transform`` (against the current home) to
+        rounding (tested to 1e-12 per method).
 
-        The piecewise scale is applied on Python floats: on 4 numbers that is cheaper than
-        ``np.where`` and two divisions (this runs once per sample in the 1 kHz loop)."""
-        self._check()
-        r = self._raw_one(np.asarray(force, float).reshape(8))
-        return np.array([x / h if x >= 0.0 else x / lo
-                         for x, h, lo in zip(r.tolist(), self.hi.tolist(), self.lo.tolist())])
+        This runs once per sample in the 1 kHz loop, where a NumPy call on a 4-vector costs
+        more than the arithmetic: the raw outputs come as 4 Python floats (``_raw_list``) and
+        the piecewise scale D_j = r_j / hi_j (r_j >= 0) or r_j / lo_j is done on them
+        (``scale_one``), with one array built at the end. home, hi, lo are read at every call,
+        so ``set_home`` and a re-assigned scale take effect at once."""
+        if not self.fitted:
+            self._check()
+        f = np.asarray(force, float)
+        if f.shape != (8,):
+            f = f.reshape(8)
+        return np.array(scale_one(self._raw_list(f), self.hi, self.lo))
 
     def _raw_one(self, f: np.ndarray) -> np.ndarray:
         """Raw outputs (4,) of one sample (8,) against the fitted home; subclasses may override
         with a cheaper single-row form of ``_raw``."""
         return self._raw(f[None, :], self.home)[0]
+
+    def _raw_list(self, f: np.ndarray) -> list:
+        """The same as 4 Python floats (what ``step`` scales); subclasses with a fused
+        one-sample path override this one."""
+        return self._raw_one(f).tolist()
 
     def set_home(self, home) -> None:
         self.home = np.asarray(home, float).reshape(8)

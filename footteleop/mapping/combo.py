@@ -27,9 +27,10 @@ diagonal's trials, score on them: the estimate for *combinations not calibrated 
 what set 3, the eight held-out diagonals, asks). Without diagonal trials (a v1 session) the
 interaction block is dropped (nothing to learn it from) and the model says protocol v1.
 
-``step`` works on one sample: one 8 x 8 product gives u and the linear part, two small
-products the interaction block, (with RFF) one D x 8 product and D cosines; ``_raw`` is the
-batch reference form (tested equal to 1e-12). Saved as JSON arrays.
+``step`` works on one sample with one fused (4 + D) x 9 product (u and the RFF arguments, 1 /
+sigma and the phases folded in), one cosine call, the 12 interaction products on floats and
+one 4 x (21 + D) product (``_prep``); ``_raw`` is the batch reference form (tested equal to
+1e-12). Saved as JSON arrays (the fused constants are derived at load, never saved).
 """
 
 from __future__ import annotations
@@ -107,25 +108,58 @@ class ComboMapping(Mapping):
                                                                               self.n_features)
 
     def _prep(self) -> None:
-        """Constants of the one-sample path, with 1/sigma folded into every matrix that meets z:
-        V = [W1; Wz] / sigma (8 x 8), T (16 x 4) for the interaction block (below), Omega /
-        sigma and W's RFF block pre-scaled by c."""
+        """Constants and scratch of the one-sample path (``_raw_list``), from sigma, W1, Omega,
+        b, W (call after any of them changes; fit and load do). With d = f - home (N):
+
+            v   = [d, 1]                                        (9,)
+            y   = A v,  A = [W1 / sigma, 0; Omega / sigma, b]   u (4) and the RFF arguments (D)
+            phi = [d, 1, (u_j |u_k|)_PAIRS, cos(y_D)]           (9 + 12 + D,)
+            r   = Wf phi,  Wf = [Wz / sigma, -c Wr cos b, Wq, c Wr]
+
+        i.e. two matrix-vector products, one cosine call and 12 products on floats, where
+        ``_raw`` forms z, the three feature blocks and W phi(z). The constant column gives the
+        RFF block's - c cos b, so home maps to 0 up to rounding (~1e-16) here, exactly in
+        ``_raw``. The scratch arrays are views of ``_phi`` and ``_y``, written in place at
+        every call: one model steps one stream at a time (not thread-safe)."""
         D = self.Om.shape[0]
-        q = 12 if self.W1 is not None else 0
+        q = self.W1 is not None
         inv = 1.0 / self.sigma
-        Wz = self.W[:, :8]
-        Wq = self.W[:, 8:8 + q]
-        self._V = np.ascontiguousarray(np.vstack([self.W1 if q else np.zeros((4, 8)), Wz]) * inv)
-        # sum_{j != k} Wq[o, (j, k)] u_j |u_k| = sum_j (T |u|)[o, j] u_j with T (4, 4, 4) zero
-        # on j == k: two small products instead of gathering the 12 pairs
-        T = np.zeros((4, 4, 4))
+        oq = 9                                  # phi: d (0..7), 1 (8), pairs, RFF
+        oc = oq + (12 if q else 0)
+        phi = np.zeros(oc + D)
+        phi[8] = 1.0
+        rows = ([np.column_stack([self.W1 * inv, np.zeros(4)])] if q else []) + \
+               ([np.column_stack([self.Om * inv, self.b])] if D else [])
+        self._A = np.ascontiguousarray(np.vstack(rows)) if rows else None
+        self._y = np.zeros(len(self._A)) if rows else np.zeros(0)
+        Wf = np.zeros((4, len(phi)))
+        Wf[:, :8] = self.W[:, :8] * inv
         if q:
-            T[:, _PJ, _PK] = Wq
-        self._T = T.reshape(16, 4)
-        self._Om = np.ascontiguousarray(self.Om * inv)
-        self._cb = np.cos(self.b)
-        self._Wr = np.ascontiguousarray(self.W[:, 8 + q:] * (math.sqrt(2.0 / D) if D else 0.0))
-        self._q = bool(q)
+            Wf[:, oq:oc] = self.W[:, 8:20]
+        if D:
+            # C order first: a fitted W is a transposed solve, a loaded one is not, and the
+            # product below must give the same bits for both (saved = fitted, to the bit)
+            Wr = np.ascontiguousarray(self.W[:, 8 + oc - oq:]) * math.sqrt(2.0 / D)
+            Wf[:, oc:] = Wr
+            Wf[:, 8] = -(Wr @ np.cos(self.b))
+        self._Wf = np.ascontiguousarray(Wf)
+        self._phi, self._r = phi, np.zeros(4)
+        self._d, self._v = phi[:8], phi[:9]
+        self._u = self._y[:4] if q else None
+        self._pq = phi[oq:oc]
+        self._arg, self._cos = self._y[4 if q else 0:], phi[oc:]
+        self._q, self._nrff = q, D
+
+    #: the one-sample scratch (views of each other): never copied, rebuilt by _prep
+    _SCRATCH = ("_A", "_y", "_Wf", "_phi", "_r", "_d", "_v", "_u", "_pq", "_arg", "_cos")
+
+    def __getstate__(self):
+        # copy.copy / deepcopy would turn the views into separate arrays: rebuild them instead
+        return {k: v for k, v in self.__dict__.items() if k not in self._SCRATCH}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._prep()
 
     # -- fitting -------------------------------------------------------------------------------
     def _fit_raw(self, cal, device, F, home) -> None:
@@ -190,16 +224,19 @@ class ComboMapping(Mapping):
     def _raw(self, F, home):
         return features((F - home) / self.sigma, self.W1, self.Om, self.b) @ self.W.T
 
-    def _raw_one(self, f):
-        d = f - self.home
-        y = self._V @ d                  # [u, Wz z]
-        r = y[4:]
-        if self._q:
-            u = y[:4]
-            r = r + (self._T @ np.abs(u)).reshape(4, 4) @ u
-        if self._Wr.shape[1]:
-            r = r + self._Wr @ (np.cos(self._Om @ d + self.b) - self._cb)
-        return r
+    def _raw_list(self, f):
+        """r of one sample (8,) as 4 floats: the fused form of ``_raw`` (``_prep``)."""
+        np.subtract(f, self.home, out=self._d)
+        if self._A is not None:
+            np.dot(self._A, self._v, out=self._y)
+            if self._q:
+                u0, u1, u2, u3 = self._u.tolist()
+                a0, a1, a2, a3 = abs(u0), abs(u1), abs(u2), abs(u3)
+                self._pq[:] = (u0 * a1, u0 * a2, u0 * a3, u1 * a0, u1 * a2, u1 * a3,
+                               u2 * a0, u2 * a1, u2 * a3, u3 * a0, u3 * a1, u3 * a2)
+            if self._nrff:
+                np.cos(self._arg, out=self._cos)
+        return np.dot(self._Wf, self._phi, out=self._r).tolist()
 
     # -- persistence ---------------------------------------------------------------------------
     #: omega, phase and W have shapes set by n_features and W1: _load_params checks them

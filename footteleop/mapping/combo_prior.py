@@ -26,8 +26,8 @@ hyper-parameters it chose on all the calibration data): among the settings whose
 leave-one-trial-out accuracy on set 1 is within ``LOTO_SLACK`` (0.5 point) of plain combo's
 (a prior that turns a single's cross-talk into a combination shows there), the best mean of
 leave-one-trial-out and leave-one-calibration-diagonal-out accuracy (combo's own criterion).
-Ties: the weaker prior. Home still maps to 0; ``step`` runs the stage on Python floats (tested equal to
-the batch form).
+Ties: the weaker prior. Home still maps to 0; ``step`` runs combo's fused path, then this stage
+on Python floats (tested equal to the batch form).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ import numpy as np
 from ..directions import DIAGONAL
 from ..metrics import direction_accuracy
 from ..schema import Num, Table, Vec
-from .base import _vec, apply_scale, piecewise_scale
+from .base import _vec, apply_scale, piecewise_scale, scale_one
 from .combo import LAMBDA1, ComboMapping, _ridge, features, interactions
 from .ridge import _targets
 
@@ -168,10 +168,9 @@ class ComboPriorMapping(ComboMapping):
     def _raw(self, F, home):
         return prior(apply_scale(super()._raw(F, home), self.hi_c, self.lo_c), self.rho, self.alpha)
 
-    def _raw_one(self, f):
-        r = super()._raw_one(f).tolist()
-        d = [x / h if x >= 0.0 else x / lo for x, h, lo in zip(r, self.hi_c.tolist(), self.lo_c.tolist())]
-        return np.array(prior_one(d, self.rho, self.alpha))
+    def _raw_list(self, f):
+        # combo's fused path, its scale and the prior, all on 4 floats
+        return prior_one(scale_one(super()._raw_list(f), self.hi_c, self.lo_c), self.rho, self.alpha)
 
     PARAMS = Table({**ComboMapping.PARAMS.fields,
                     "combo_scale_hi": Vec(4, Num(0.0, 1e12, lo_open=True), required=True),
