@@ -4,7 +4,9 @@
 modes, command, trajectory, IK) in a perf_counter_ns timer and runs ``n`` unpaced cycles with a
 fresh sample every cycle (as ``cycle_unpaced_us``); the remainder of Pipeline.step is the
 pipeline's own bookkeeping. ``pyinstrument_text`` runs the same loop under pyinstrument
-(statistical, 0.1 ms interval; install with the ``bench`` extra).
+(statistical, 0.1 ms interval; install with the ``bench`` extra). ``mapping_step_us`` times
+``Mapping.step`` alone, the default mapping beside ridge in the same run (the ratio is what a
+loaded machine does not change much).
 """
 
 from __future__ import annotations
@@ -60,7 +62,35 @@ def stage_breakdown(n: int = 20_000, warmup: int = 500) -> dict:
     out["pipeline (rest)"] = {"mean_us": rest, "share": rest / mean_cycle}
     return {"stages": out, "cycle_mean_us": mean_cycle,
             "cycle_median_us": float(np.median(total) / 1e3), "n": n, "input": label,
-            "worst_cycles": worst_cycles(total, sinks)}
+            "worst_cycles": worst_cycles(total, sinks), "mapping_step_us": mapping_step_us(n)}
+
+
+def mapping_step_us(n: int = 20_000, block: int = 500, k: int = 1) -> dict:
+    """{method: {"median", "p99"}} us per ``Mapping.step`` call on subject k's forces at 1 kHz:
+    the pipeline's model (the default mapping) and ``ridge`` fitted on the same recording,
+    n calls each, alternating in blocks of ``block`` calls so both see the same load."""
+    from footteleop.mapping import fit_mapping
+
+    from .inputs import _subject
+
+    rec, _, device, model, _ = _subject(k)
+    models = {model.name: model, "ridge": fit_mapping("ridge", rec, device)}
+    rows = list(forces_at(rec, 1.0 / DT, n))
+    t = {name: np.empty(n, dtype=np.int64) for name in models}
+    clock = time.perf_counter_ns
+    for m in models.values():
+        for f in rows[:block]:
+            m.step(f)
+    for b0 in range(0, n, block):
+        for name, m in models.items():
+            step, tk = m.step, t[name]
+            for i in range(b0, min(b0 + block, n)):
+                f = rows[i]
+                t0 = clock()
+                step(f)
+                tk[i] = clock() - t0
+    return {name: {"median": float(np.median(x) / 1e3), "p99": float(np.percentile(x, 99) / 1e3)}
+            for name, x in t.items()}
 
 
 def worst_cycles(total_ns: np.ndarray, sinks: dict, k: int = 5) -> list[dict]:
@@ -106,6 +136,10 @@ def breakdown_lines(b: dict) -> list[str]:
     for name, v in rows:
         med = f", median {v['median_us']:.1f} us/call" if "median_us" in v else ""
         out.append(f"  {name:<16} {v['mean_us']:7.1f} us/cycle  {100 * v['share']:5.1f} %{med}")
+    ms = b.get("mapping_step_us") or {}
+    if ms:
+        out.append("Mapping.step alone, same run, median / p99: "
+                   + ", ".join(f"{k} {v['median']:.1f} / {v['p99']:.1f} us" for k, v in ms.items()))
     worst = b.get("worst_cycles") or []
     if worst:
         out.append(f"the {len(worst)} slowest cycles (per-cycle trace, us):")
