@@ -232,6 +232,7 @@ class ComboMapping(Mapping):
             if self._q:
                 u0, u1, u2, u3 = self._u.tolist()
                 a0, a1, a2, a3 = abs(u0), abs(u1), abs(u2), abs(u3)
+                # u_j |u_k| in PAIRS order (W's columns 8..19)
                 self._pq[:] = (u0 * a1, u0 * a2, u0 * a3, u1 * a0, u1 * a2, u1 * a3,
                                u2 * a0, u2 * a1, u2 * a3, u3 * a0, u3 * a1, u3 * a2)
             if self._nrff:
