@@ -119,9 +119,8 @@ def test_combo_prior_step_equals_transform(prior_model, forces, alpha):
 @pytest.mark.parametrize("name", ["ridge", "kinematic", "ica"])
 def test_other_methods_step_equals_transform(rec, forces, name):
     m = fit_mapping(name, rec, DEV)
-    # kinematic: recorded forces only (the device model refuses the scaled ones), and fewer
-    # (its step is the batch pose solver on one row, ~1-3 ms)
-    F = rec.forces[::23][::4] if name == "kinematic" else forces
+    # kinematic: recorded forces only (the device model refuses the scaled ones)
+    F = rec.forces[::23] if name == "kinematic" else forces
     np.testing.assert_allclose(_steps(m, F), m.transform(F), rtol=0, atol=1e-12)
 
 
@@ -135,3 +134,23 @@ def test_step_accepts_what_it_accepted(combos):
     assert m.step(f) is not m.step(f)                                  # a fresh array per call
     with pytest.raises(ValueError):
         m.step(np.zeros(7))
+
+
+def test_kinematic_step_follows_home_and_falls_back_like_the_batch(rec):
+    """The home pose is recomputed after a re-tare; where the single-sample pose refuses the
+    lengths the batch fallback (Gauss-Newton least squares) gives the row, as in ``_raw``."""
+    from footteleop.errors import KinematicsError
+
+    dev = FootInterface.default()
+    m = fit_mapping("kinematic", rec, dev)
+    F = rec.forces[::97]
+    m.step(F[0])
+    m.set_home(rec.forces[len(rec) // 2])
+    np.testing.assert_allclose(_steps(m, F), m.transform(F), rtol=0, atol=1e-12)
+
+    def refuse(*a, **k):
+        raise KinematicsError("refused (test)")
+
+    dev.pose_from_forces = refuse             # instance attribute: this device only
+    np.testing.assert_allclose(_steps(m, F), np.array([m.transform(f)[0] for f in F]),
+                               rtol=0, atol=1e-12)

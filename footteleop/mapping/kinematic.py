@@ -3,7 +3,8 @@
 r = pose(f_c) - pose(f_0): Hooke (eq. 7) turns the six spring readings into guide lengths, the
 forward kinematics (eq. 5, via ``FootInterface.pose_from_forces_batch``) gives (x, y, phi), the
 pitch module (eqs. 8, 10) gives theta; re-zeroed at the block's home pose. Then the piecewise
-min-max of ``Mapping`` and the zero band of section VI. In isometric mode the pose saturates at
+min-max of ``Mapping`` and the zero band of section VI. ``step`` uses the device's float-only
+single-sample pose (equal to the batch row to ~1 ulp), ``_raw`` the batch one (the reference). In isometric mode the pose saturates at
 the boundary, so this mapping never goes past +-1 (plus noise).
 """
 
@@ -76,6 +77,7 @@ class KinematicMapping(Mapping):
     def __init__(self, device=None):
         super().__init__()
         self.device = device
+        self._home_pose = None        # (home bytes, device, pose (4,)) of the one-sample path
 
     def _dev(self):
         if self.device is None:
@@ -89,6 +91,25 @@ class KinematicMapping(Mapping):
 
     def _raw(self, F, home):
         return pose_minus_home(self._dev(), F, home)
+
+    def _raw_list(self, f):
+        """One sample: the device's float-only pose (``device.pose_from_forces``, device/fast.py,
+        equal to the batch row to ~1 ulp; ~us instead of the batch solver's ~ms on one row) minus
+        the home's pose, computed as ``_raw`` does and kept while home is unchanged. Where the
+        single-sample path refuses the lengths (KinematicsError), the batch form's fallback
+        (``_poses``: Gauss-Newton least squares), as ``_raw`` on that row."""
+        dev = self._dev()
+        try:
+            p = dev.pose_from_forces(f)
+        except KinematicsError:
+            p = _poses(dev, f[None, :])[0]
+        key = self.home.tobytes()
+        hp = self._home_pose
+        if hp is None or hp[0] != key or hp[1] is not dev:
+            hp = self._home_pose = (key, dev, pose_from_forces(dev, self.home[None, :])[0].tolist())
+        x, y, phi, th = p.tolist()
+        hx, hy, hphi, hth = hp[2]
+        return [x - hx, y - hy, phi - hphi, th - hth]
 
     PARAMS = Table({"device": Str(max_len=256), "units": StrList(max_n=4)})
 
