@@ -3,9 +3,10 @@
 r = pose(f_c) - pose(f_0): Hooke (eq. 7) turns the six spring readings into guide lengths, the
 forward kinematics (eq. 5, via ``FootInterface.pose_from_forces_batch``) gives (x, y, phi), the
 pitch module (eqs. 8, 10) gives theta; re-zeroed at the block's home pose. Then the piecewise
-min-max of ``Mapping`` and the zero band of section VI. ``step`` uses the device's float-only
-single-sample pose (equal to the batch row to ~1 ulp), ``_raw`` the batch one (the reference). In isometric mode the pose saturates at
-the boundary, so this mapping never goes past +-1 (plus noise).
+min-max of ``Mapping`` and the zero band of section VI. In isometric mode the pose saturates at
+the boundary, so this mapping never goes past +-1 (plus noise). ``step`` uses the device's
+float-only single-sample pose (equal to the batch row to ~1 ulp), ``_raw`` the batch one (the
+reference).
 """
 
 from __future__ import annotations
