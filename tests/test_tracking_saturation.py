@@ -22,6 +22,7 @@ from footteleop.paths import resolve_recording
 from footteleop.recording import read_recording
 from footteleop.robot import load_scene
 from footteleop.teleop import Pipeline
+from footteleop.teleop.saturation import Saturation
 
 DT = 1e-3
 ROLL_REACH = math.radians(15.0)
@@ -142,3 +143,71 @@ def test_mapping_shift_between_cycles_is_counted(parts):
     p.command.law.rho[3] += 0.01
     p.step(F[300], 300 * DT)
     assert p.report()["mapping_shifts"] == 1
+
+
+def _clamp_case(parts, dq_given):
+    """The arm moves one IK step toward a tilt 2 deg away (its tilt rate v_a > 0); the smoother's
+    tilt is 0.05 rad ahead of the arm and moving at 3 v_a. Returns (v_a, velocity after the clamp)."""
+    from footteleop.trajectory import Smoother
+
+    _, scene, _ = parts
+    arm = scene.arm("foot")
+    from footteleop.ik import RcmIK
+
+    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits)
+    tr = scene.trajectory
+    sm = Smoother(4, 1e-3, tr["v_max"], tr["a_max"], tr["j_max"])
+    sat = Saturation(ik, sm)
+    q0 = arm.q_home.copy()
+    r_home = sat.achieved(q0)
+    res = ik.step(q0, r_home + np.array([0.0, math.radians(2.0), 0.0, 0.0]))
+    q1 = res.q.copy()
+    va = sat.arm_rate(q1, res.dq, sat.achieved(q1))
+    assert va[1] > 0.05                                  # the arm is moving in tilt (rad/s)
+    p = sat.achieved(q1) + np.array([0.0, 0.05, 0.0, 0.0])
+    sm.reset(p, np.array([0.0, 3.0 * va[1], 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0]))
+    assert sat.step(q1, p, dq=res.dq if dq_given else None)
+    assert sat.saturated[1]
+    return va, sm.state
+
+
+def test_clamp_keeps_the_arms_speed(parts):
+    """A clamped coordinate keeps the arm's own rate (not 0): the reference moves on as fast as
+    the arm does, so a short slow-down is not followed by a restart from rest (subject 08 at
+    359.6 s: a one-cycle tilt clamp to rest left the reference 3.3 deg behind the command's
+    smoothed trajectory for 0.7 s, 11.4 mm; docs/teleop-ik.md)."""
+    va, (p, v, a) = _clamp_case(parts, True)
+    assert v[1] == pytest.approx(va[1], rel=1e-9)
+    assert a[1] == pytest.approx(1.0 * va[1] / (3.0 * va[1]))   # scaled as v was (1/3)
+    # without the arm's step the old rule: the velocity pointing away from the band is cut to 0
+    _, (_, v0, a0) = _clamp_case(parts, False)
+    assert v0[1] == 0.0 and a0[1] == 0.0
+
+
+def test_clamp_never_speeds_up_or_reverses(parts):
+    """The arm's rate bounds the kept velocity from above only: a reference slower than the arm
+    keeps its own velocity (and acceleration), one moving away with the arm going back stops
+    (both 0)."""
+    from footteleop.trajectory import Smoother
+
+    _, scene, _ = parts
+    from footteleop.ik import RcmIK
+
+    arm = scene.arm("foot")
+    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits)
+    tr = scene.trajectory
+    q0 = arm.q_home.copy()
+    for sign, want in ((+1.0, "own"), (-1.0, "zero")):
+        sm = Smoother(4, 1e-3, tr["v_max"], tr["a_max"], tr["j_max"])
+        sat = Saturation(ik, sm)
+        r0 = sat.achieved(q0)
+        res = ik.step(q0, r0 + np.array([0.0, sign * math.radians(2.0), 0.0, 0.0]))
+        q1 = res.q.copy()
+        va = sat.arm_rate(q1, res.dq, sat.achieved(q1))[1]
+        v_ref = 0.3 * abs(va)                   # reference ahead (over the band), moving + slowly
+        sm.reset(sat.achieved(q1) + np.array([0.0, 0.05, 0.0, 0.0]),
+                 np.array([0.0, v_ref, 0.0, 0.0]), np.array([0.0, 2.0, 0.0, 0.0]))
+        assert sat.step(q1, sm.state[0], dq=res.dq) and sat.saturated[1]
+        _, v, a = sm.state
+        # kept: its own velocity and acceleration; stopped: both 0
+        assert (v[1], a[1]) == ((v_ref, 2.0) if want == "own" else (0.0, 0.0)), (sign, va, v, a)

@@ -295,7 +295,8 @@ class Pipeline:
             self.collision.observe()          # min_clearance_mm at this cycle's input q
         e_raw, roll_raw, e_s, roll_s = self.tracking.step(self.ik.q, co.position, co.velocity,
                                                           co.rate_mode)
-        sat = False if frozen else self.saturation.step(self.ik.q, p, self.tracking.fk)
+        sat = False if frozen else self.saturation.step(self.ik.q, p, self.tracking.fk,
+                                                          self.ik.dq)
         if not frozen:
             self.windup.step(res, self.ik.q, co.u)
         tripped = hs.check() is not None         # URDF limits, last: q stays at the last safe q

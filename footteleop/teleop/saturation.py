@@ -11,9 +11,28 @@ coordinates r_a = pose_to_rcm(FK(q_new)) give a band per coordinate
     m = (tip / (insertion sin(beta)), tip / insertion, tip, roll),   beta = beta0 + tilt
 
 (the pan and tilt margins are the angles that move the tip by ``tip_margin``; roll does not move
-the tip), and Ruckig's state is clamped into it: a clamped coordinate keeps its velocity only if it
-points back into the band (else 0) and restarts with zero acceleration. That coordinate is
-*saturated* this cycle (``saturated`` (4,) bool, pan, tilt, insertion, roll).
+the tip), and Ruckig's state is clamped into it. A clamped coordinate j restarts with
+the velocity the *arm* achieves along it, bounded by the reference's own, and its acceleration
+scaled by the same factor:
+
+    v_a = (r_a(q_new) - r_a(q_new - dq)) / dt                    (the arm's rate this cycle)
+    over the band  (p_j > hi_j):  v_j' = min(v_j, max(v_a,j, 0))
+    under the band (p_j < lo_j):  v_j' = max(v_j, min(v_a,j, 0))
+    a_j' = a_j v_j' / v_j   (0 if v_j = 0)
+
+so a velocity pointing back into the band is kept (with its acceleration), one pointing away is
+cut to the arm's (never faster than the reference went, never reversed); an arm that stopped
+(a joint at its position limit: v_a = 0) stops the reference with zero acceleration, and Ruckig's
+limits hold (|v'| <= |v|, |a'| <= |a|). The reference is held at the arm in position
+*and* in speed: an arm slowed for a few cycles (the IK's singularity slow-down, a joint at its
+velocity limit) is followed by a reference moving as fast as it does, not by one restarting
+from rest. (Zeroing velocity and acceleration, as until 21 Dec, left Ruckig to re-accelerate
+from rest after a one-cycle clamp: subject 08's tilt fell 3.4 deg behind the command's smoothed
+trajectory for 0.7 s, 11.4 mm at 190 mm insertion, while the arm tracked the reference within
+0.1 mm and only that one cycle counted as saturated; with the arm's velocity but a = 0, 1.0 deg;
+docs/teleop-ik.md "Why the arm cannot follow".) Without ``dq`` the arm's rate is taken as 0 (the
+old rule). That coordinate is *saturated* this cycle
+(``saturated`` (4,) bool, pan, tilt, insertion, roll).
 
 Unlike the back-calculation it replaces (teleop/windup.py, which also shifted the command law's
 offset rho), nothing here touches the command law: the operator's command r* = r0 + p + rho keeps
@@ -42,7 +61,9 @@ class Saturation:
     ``saturated`` (4,) bool: coordinates held back this cycle; ``counts`` (4,) cycles per
     coordinate; ``cycles``: cycles with any. r (4,): the reference the IK was given this cycle.
     ``fk``: the tool pose at q_new (R (3, 3), t (3,)) when the caller has it (saves a forward
-    kinematics). ``tip_lag`` (m), ``roll_lag`` (rad): this cycle's FK(q_new) vs r.
+    kinematics). ``dq`` (nq,) rad: this cycle's joint step (q_new - q_old), for the arm's rate
+    along r (module docstring; None: rate 0). ``tip_lag`` (m), ``roll_lag`` (rad): this
+    cycle's FK(q_new) vs r.
     """
 
     def __init__(self, ik, smoother, tip_margin: float = 3e-4,
@@ -85,7 +106,14 @@ class Saturation:
     def band(self, r_a) -> tuple[np.ndarray, np.ndarray]:
         return margin_band(self.ik, self._ins_min, self.tip_margin, self.roll_margin, r_a)
 
-    def step(self, q, r, fk=None) -> bool:
+    def arm_rate(self, q, dq, r_a) -> np.ndarray:
+        """(4,) per s: the arm's rate along r over its last step, (r_a - r_a(q - dq)) / dt
+        (roll unwrapped next to r_a)."""
+        r_0 = self.achieved(q - dq)
+        r_0[3] = r_a[3] + math.remainder(r_0[3] - r_a[3], 2.0 * math.pi)
+        return (r_a - r_0) / self.ik.dt
+
+    def step(self, q, r, fk=None, dq=None) -> bool:
         sat = self.saturated
         if sat[0] or sat[1] or sat[2] or sat[3]:
             sat[:] = False
@@ -104,9 +132,13 @@ class Saturation:
         if not sat.any():
             return False
         p = np.minimum(np.maximum(p, lo), hi)
-        v[over] = np.minimum(v[over], 0.0)
-        v[under] = np.maximum(v[under], 0.0)
-        a[sat] = 0.0
+        va = np.zeros(4) if dq is None else self.arm_rate(q, dq, r_a)
+        v_in = v.copy()
+        v[over] = np.minimum(v[over], np.maximum(va[over], 0.0))
+        v[under] = np.maximum(v[under], np.minimum(va[under], 0.0))
+        # the acceleration scaled as the velocity was (kept where v was, 0 where v stopped)
+        keep = np.divide(v, v_in, out=np.zeros(4), where=v_in != 0.0)
+        a[sat] *= keep[sat]
         self.smoother.reset(p, v, a)
         self.counts += sat
         self.cycles += 1
