@@ -211,3 +211,34 @@ def test_clamp_never_speeds_up_or_reverses(parts):
         _, v, a = sm.state
         # kept: its own velocity and acceleration; stopped: both 0
         assert (v[1], a[1]) == ((v_ref, 2.0) if want == "own" else (0.0, 0.0)), (sign, va, v, a)
+
+
+def test_clamp_at_a_position_limit_stops_the_reference(parts):
+    """Where a joint is at its position limit the arm's path has run out: the clamped coordinate
+    stops (v = a = 0) even though the arm still moves along it (the self-motion of the other
+    joints), so the reference does not drive the arm further along a branch that ends there."""
+    from footteleop.trajectory import Smoother
+
+    _, scene, _ = parts
+    from footteleop.ik import RcmIK
+
+    arm = scene.arm("foot")
+    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits)
+    tr = scene.trajectory
+    sm = Smoother(4, 1e-3, tr["v_max"], tr["a_max"], tr["j_max"])
+    sat = Saturation(ik, sm)
+    q0 = arm.q_home.copy()
+    res = ik.step(q0, sat.achieved(q0) + np.array([0.0, math.radians(2.0), 0.0, 0.0]))
+    q1, dq = res.q.copy(), res.dq.copy()
+    va = sat.arm_rate(q1, dq, sat.achieved(q1))[1]
+    assert va > 0.05 and not sat.at_position_limit(q1)
+    # the same step with joint 1 moved onto its soft upper bound (the arm's tilt rate is similar)
+    off = ik.q_hi[0] - q1[0]
+    q1[0] += off
+    assert sat.at_position_limit(q1)
+    assert sat.arm_rate(q1, dq, sat.achieved(q1))[1] > 0.0    # without the gate: v would be > 0
+    sm.reset(sat.achieved(q1) + np.array([0.0, 0.05, 0.0, 0.0]),
+             np.array([0.0, 3.0 * abs(va), 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0]))
+    assert sat.step(q1, sm.state[0], dq=dq) and sat.saturated[1]
+    _, v, a = sm.state
+    assert v[1] == 0.0 and a[1] == 0.0

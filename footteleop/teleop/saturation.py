@@ -23,7 +23,13 @@ scaled by the same factor:
 so a velocity pointing back into the band is kept (with its acceleration), one pointing away is
 cut to the arm's (never faster than the reference went, never reversed); an arm that stopped
 (a joint at its position limit: v_a = 0) stops the reference with zero acceleration, and Ruckig's
-limits hold (|v'| <= |v|, |a'| <= |a|). The reference is held at the arm in position
+limits hold (|v'| <= |v|, |a'| <= |a|). When a joint is at its position limit (within
+``limit_tol`` = 0.5 deg of the IK's soft bound) the arm's path has run out, not just slowed:
+there v_a is taken as 0 (the reference stops, as until 21 Dec), so it does not keep driving the
+arm along a branch that ends at the limit (with the foot arm's old base at 0.75 m, subject 01's
+diagonal window, tests/test_tracking_windup.py, the rule without this gate saturated 8.6 % instead
+of 1.8 % and left the tip 74 mm p99 from the smoothed command instead of 59 mm; with it 2.1 % and
+20 mm). The reference is held at the arm in position
 *and* in speed: an arm slowed for a few cycles (the IK's singularity slow-down, a joint at its
 velocity limit) is followed by a reference moving as fast as it does, not by one restarting
 from rest. (Zeroing velocity and acceleration, as until 21 Dec, left Ruckig to re-accelerate
@@ -74,6 +80,8 @@ class Saturation:
         self.data = ik.model.createData()          # its own: the IK's data holds the input q
         self._ins_min = float(ik.params["min_insertion"])
         self.saturated = np.zeros(4, bool)
+        self.limit_tol = math.radians(0.5)      # rad: "at a position limit" (arm_rate not used)
+        self._zero4 = np.zeros(4)
         self.tip_lag = self.roll_lag = 0.0
         self.counts = np.zeros(4, np.int64)
         self.cycles = 0
@@ -113,6 +121,11 @@ class Saturation:
         r_0[3] = r_a[3] + math.remainder(r_0[3] - r_a[3], 2.0 * math.pi)
         return (r_a - r_0) / self.ik.dt
 
+    def at_position_limit(self, q) -> bool:
+        """True when a joint of q is within ``limit_tol`` of the IK's soft position bound."""
+        ik, tol = self.ik, self.limit_tol
+        return bool(np.any(q <= ik.q_lo + tol) or np.any(q >= ik.q_hi - tol))
+
     def step(self, q, r, fk=None, dq=None) -> bool:
         sat = self.saturated
         if sat[0] or sat[1] or sat[2] or sat[3]:
@@ -132,7 +145,7 @@ class Saturation:
         if not sat.any():
             return False
         p = np.minimum(np.maximum(p, lo), hi)
-        va = np.zeros(4) if dq is None else self.arm_rate(q, dq, r_a)
+        va = self._zero4 if dq is None or self.at_position_limit(q) else self.arm_rate(q, dq, r_a)
         v_in = v.copy()
         v[over] = np.minimum(v[over], np.maximum(va[over], 0.0))
         v[under] = np.maximum(v[under], np.minimum(va[under], 0.0))
