@@ -179,7 +179,7 @@ def test_clamp_keeps_the_arms_speed(parts):
     va, (p, v, a) = _clamp_case(parts, True)
     assert v[1] == pytest.approx(va[1], rel=1e-9)
     assert a[1] == pytest.approx(1.0 * va[1] / (3.0 * va[1]))   # scaled as v was (1/3)
-    # without the arm's step the old rule: the velocity pointing away from the band is cut to 0
+    # without the arm's step (v_a = 0): the velocity pointing away from the band is cut to 0
     _, (_, v0, a0) = _clamp_case(parts, False)
     assert v0[1] == 0.0 and a0[1] == 0.0
 

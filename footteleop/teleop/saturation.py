@@ -11,41 +11,41 @@ coordinates r_a = pose_to_rcm(FK(q_new)) give a band per coordinate
     m = (tip / (insertion sin(beta)), tip / insertion, tip, roll),   beta = beta0 + tilt
 
 (the pan and tilt margins are the angles that move the tip by ``tip_margin``; roll does not move
-the tip), and Ruckig's state is clamped into it. A clamped coordinate j restarts with
-the velocity the *arm* achieves along it, bounded by the reference's own, and its acceleration
-scaled by the same factor:
+the tip), and Ruckig's state is clamped into it. That coordinate is *saturated* this cycle
+(``saturated`` (4,) bool, pan, tilt, insertion, roll). A clamped coordinate j restarts with the
+velocity the *arm* achieves along it, bounded by the reference's own, and its acceleration scaled
+by the same factor:
 
     v_a = (r_a(q_new) - r_a(q_new - dq)) / dt                    (the arm's rate this cycle)
     over the band  (p_j > hi_j):  v_j' = min(v_j, max(v_a,j, 0))
     under the band (p_j < lo_j):  v_j' = max(v_j, min(v_a,j, 0))
     a_j' = a_j v_j' / v_j   (0 if v_j = 0)
 
-so a velocity pointing back into the band is kept (with its acceleration), one pointing away is
-cut to the arm's (never faster than the reference went, never reversed); an arm that stopped
-(a joint at its position limit: v_a = 0) stops the reference with zero acceleration, and Ruckig's
-limits hold (|v'| <= |v|, |a'| <= |a|). When a joint is at its position limit (within
-``limit_tol`` = 0.5 deg of the IK's soft bound) the arm's path has run out, not just slowed:
-there v_a is taken as 0 (the reference stops, as until 21 Dec), so it does not keep driving the
-arm along a branch that ends at the limit (with the foot arm's old base at 0.75 m, subject 01's
-diagonal window, tests/test_tracking_windup.py, the rule without this gate saturated 8.6 % instead
-of 1.8 % and left the tip 74 mm p99 from the smoothed command instead of 59 mm; with it 2.1 % and
-20 mm). The reference is held at the arm in position
-*and* in speed: an arm slowed for a few cycles (the IK's singularity slow-down, a joint at its
-velocity limit) is followed by a reference moving as fast as it does, not by one restarting
-from rest. (Zeroing velocity and acceleration, as until 21 Dec, left Ruckig to re-accelerate
-from rest after a one-cycle clamp: subject 08's tilt fell 3.4 deg behind the command's smoothed
-trajectory for 0.7 s, 11.4 mm at 190 mm insertion, while the arm tracked the reference within
-0.1 mm and only that one cycle counted as saturated; with the arm's velocity but a = 0, 1.0 deg;
-docs/teleop-ik.md "Why the arm cannot follow".) Without ``dq`` the arm's rate is taken as 0 (the
-old rule). That coordinate is *saturated* this cycle
-(``saturated`` (4,) bool, pan, tilt, insertion, roll).
+A velocity pointing back into the band is kept (with its acceleration), one pointing away is cut
+to the arm's (never faster than the reference went, never reversed), and Ruckig's limits hold
+(|v'| <= |v|, |a'| <= |a|). The reference is held at the arm in position *and* in speed: an arm
+slowed for a few cycles (the IK's singularity slow-down, a joint at its velocity limit) is
+followed by a reference moving as fast as it does, not by one restarting from rest. Zeroing v and
+a, as until 21 Dec, left Ruckig to re-accelerate from rest after a one-cycle clamp: subject 08's
+tilt fell 3.4 deg behind the command's smoothed trajectory for 0.7 s, 11.4 mm at 190 mm
+insertion, while the arm tracked the reference within 0.1 mm and only that one cycle counted as
+saturated (with the arm's velocity but a = 0: 1.0 deg; docs/teleop-ik.md, "The worst cycles left
+at 0.65 m").
+
+**At a position limit** (a joint within ``limit_tol`` = 0.5 deg of the IK's soft bound) the arm's
+path has run out, not just slowed: v_a is taken as 0, so a velocity pointing away from the band
+stops (with a = 0) and the reference does not keep driving the arm along a branch that ends at
+the limit. (Foot arm on its old 0.75 m base, subject 01's diagonal window of
+tests/test_tracking_windup.py: without this gate 8.6 % saturated instead of 1.8 %, tip vs
+smoothed command p99 74 mm instead of 59 mm; with it 2.1 % and 20 mm.) Without ``dq`` v_a is 0
+as well.
 
 Unlike the back-calculation it replaces (teleop/windup.py, which also shifted the command law's
 offset rho), nothing here touches the command law: the operator's command r* = r0 + p + rho keeps
 the foot-to-instrument mapping, Ruckig keeps r* as its target, and when the foot comes back to
 where the arm can follow, the reference leaves the band toward r* on the next cycle and the
-instrument returns to where the mapping says. While saturated the instrument stops where it is and
-the report says how often (``saturated_fraction``); only the operator's clutch (a re-latch) may
+instrument returns to where the mapping says. While saturated the instrument goes only where the
+arm takes it, and the report says how often (``saturated_fraction``); only the operator's clutch (a re-latch) may
 move the mapping, and then to where the arm is held (``latch_reference``).
 """
 
