@@ -356,7 +356,7 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
                 if x:
                     out.append(f"| {label} | {_mm(x['p50'])} | {_mm(x['p99'])} | {_mm(x['max'])} |")
             ro = t["roll_error_deg"]
-            out.append(f"| roll error vs the smoothed command | | {ro['p99']:.2f} deg | {ro['max']:.1f} deg |")
+            out.append(f"| roll error vs the smoothed command | | {ro['p99']:.2g} deg | {ro['max']:.1f} deg |")
             out.append(f"| saturated cycles (of driving) / mapping shifts | {100 * t['saturated_fraction']:.3f} % "
                        f"| {t['mapping_shifts']} | |")
             if "rcm_reachable_fraction" in t:
