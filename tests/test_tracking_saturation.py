@@ -145,18 +145,23 @@ def test_mapping_shift_between_cycles_is_counted(parts):
     assert p.report()["mapping_shifts"] == 1
 
 
-def _clamp_case(parts, dq_given):
-    """The arm moves one IK step toward a tilt 2 deg away (its tilt rate v_a > 0); the smoother's
-    tilt is 0.05 rad ahead of the arm and moving at 3 v_a. Returns (v_a, velocity after the clamp)."""
+def _foot_ik(parts):
+    """(foot arm, its RcmIK, a factory of fresh smoothers with the scene's limits)."""
+    from footteleop.ik import RcmIK
     from footteleop.trajectory import Smoother
 
     _, scene, _ = parts
     arm = scene.arm("foot")
-    from footteleop.ik import RcmIK
-
-    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits)
     tr = scene.trajectory
-    sm = Smoother(4, 1e-3, tr["v_max"], tr["a_max"], tr["j_max"])
+    return (arm, RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits),
+            lambda: Smoother(4, 1e-3, tr["v_max"], tr["a_max"], tr["j_max"]))
+
+
+def _clamp_case(parts, dq_given):
+    """The arm moves one IK step toward a tilt 2 deg away (its tilt rate v_a > 0); the smoother's
+    tilt is 0.05 rad ahead of the arm and moving at 3 v_a. Returns (v_a, velocity after the clamp)."""
+    arm, ik, smoother = _foot_ik(parts)
+    sm = smoother()
     sat = Saturation(ik, sm)
     q0 = arm.q_home.copy()
     r_home = sat.achieved(q0)
@@ -188,17 +193,10 @@ def test_clamp_never_speeds_up_or_reverses(parts):
     """The arm's rate bounds the kept velocity from above only: a reference slower than the arm
     keeps its own velocity (and acceleration), one moving away with the arm going back stops
     (both 0)."""
-    from footteleop.trajectory import Smoother
-
-    _, scene, _ = parts
-    from footteleop.ik import RcmIK
-
-    arm = scene.arm("foot")
-    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits)
-    tr = scene.trajectory
+    arm, ik, smoother = _foot_ik(parts)
     q0 = arm.q_home.copy()
     for sign, want in ((+1.0, "own"), (-1.0, "zero")):
-        sm = Smoother(4, 1e-3, tr["v_max"], tr["a_max"], tr["j_max"])
+        sm = smoother()
         sat = Saturation(ik, sm)
         r0 = sat.achieved(q0)
         res = ik.step(q0, r0 + np.array([0.0, sign * math.radians(2.0), 0.0, 0.0]))
@@ -217,15 +215,8 @@ def test_clamp_at_a_position_limit_stops_the_reference(parts):
     """Where a joint is at its position limit the arm's path has run out: the clamped coordinate
     stops (v = a = 0) even though the arm still moves along it (the self-motion of the other
     joints), so the reference does not drive the arm further along a branch that ends there."""
-    from footteleop.trajectory import Smoother
-
-    _, scene, _ = parts
-    from footteleop.ik import RcmIK
-
-    arm = scene.arm("foot")
-    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits)
-    tr = scene.trajectory
-    sm = Smoother(4, 1e-3, tr["v_max"], tr["a_max"], tr["j_max"])
+    arm, ik, smoother = _foot_ik(parts)
+    sm = smoother()
     sat = Saturation(ik, sm)
     q0 = arm.q_home.copy()
     res = ik.step(q0, sat.achieved(q0) + np.array([0.0, math.radians(2.0), 0.0, 0.0]))
