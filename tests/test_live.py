@@ -177,9 +177,12 @@ def test_watchdog_holds_and_restarted_stream_waits_for_the_operator(dev, scene):
     """Stream stops -> trip, arm held; a new stream (device restarted, another foot pose)
     does not move the arm until the operator's key re-engages; then the foot drives again."""
     t1, F1 = profile(dev, DRIVE_REPEAT)
-    # second stream: starts at the pose the first ended in, then the foot goes left (and stays)
-    t2, F2 = profile(dev, [(0.001, (X, 0, 0, 0)), (0.6, (X, 0, 0, 0)), (1.2, (-X, 0, 0, 0)),
-                           (60.0, (-X, 0, 0, 0))])
+    # second stream: starts at the pose the first ended in, then the foot swings left and back
+    # (~60 s): a host stall that trips the watchdog again makes the next key latch the foot's
+    # pose, so one swing that ended before the key would never move the arm (seen 21 Dec: the
+    # foot held at -X for 60 s and eleven stall trips, arm moved 3e-4 rad)
+    t2, F2 = profile(dev, [(0.001, (X, 0, 0, 0)), (0.6, (X, 0, 0, 0))]
+                     + [(1.2, (-X, 0, 0, 0)), (1.2, (X, 0, 0, 0))] * 25)
     r, w = os.pipe()
     keys = KeyReader(fd=r).start()
     with open_input("udp://127.0.0.1:0") as src:
