@@ -14,13 +14,12 @@ import pytest
 
 from footteleop.device import FootInterface
 from footteleop.input import open_input
-from footteleop.input.emulator import Emulator
 from footteleop.input.wire import encode_datagram
 from footteleop.teleop import Pipeline
 from footteleop.teleop.live import KeyReader, LiveConfig, LiveLoop, theoretical_kinematic
 
-from test_live_helpers import (RawUdpDevice, Trace, datagrams, free_udp_port, loop_state, profile,
-                               run_in_thread, wait_settled, wait_until)
+from test_live_helpers import (ProcEmulator, RawUdpDevice, Trace, datagrams, free_udp_port,
+                               loop_state, profile, run_in_thread, wait_settled, wait_until)
 from test_live_helpers import no_loop_outlives_its_test  # noqa: F401 (autouse: stops leftover loops)
 
 X = 0.6 * 0.02          # 60 % of the x workspace: well outside the 30 % zero band
@@ -98,7 +97,7 @@ def _moved_by(loop, tr, amount=0.06):
 def test_udp_1khz_no_loss_drives_the_arm(dev, scene):
     t, F = profile(dev, DRIVE_REPEAT)
     with open_input("udp://127.0.0.1:0") as src:
-        em = Emulator(t, F, f"udp://127.0.0.1:{src.address[1]}", rate=1000.0, spin=0.0)
+        em = ProcEmulator(t, F, f"udp://127.0.0.1:{src.address[1]}", rate=1000.0, spin=0.0)
         tr = Trace()
         loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(auto_engage=0.1, max_lag=LAG),
                         send_time=lambda td: em.send_time(td), on_cycle=tr)
@@ -141,7 +140,7 @@ def test_pty_serial_1khz_drives_the_arm(dev, scene, fmt):
     # dropped and the tare found its still window with the foot at X (then the arm never moves;
     # before the tracker fix the stream was also refused for good: test_input_tracking.py)
     pipeline = make_pipeline(dev, scene)
-    em = Emulator(t, F, "pty", rate=1000.0, spin=0.0, format=fmt)
+    em = ProcEmulator(t, F, "pty", rate=1000.0, spin=0.0, format=fmt)
     em.start()
     try:
         with open_input(f"serial://{em.path}?format={fmt}") as src:
@@ -190,7 +189,7 @@ def test_watchdog_holds_and_restarted_stream_waits_for_the_operator(dev, scene):
         tr = Trace()
         loop = LiveLoop(src, make_pipeline(dev, scene), LiveConfig(max_lag=LAG), keys=keys, on_cycle=tr)
         th, box = run_in_thread(loop, 30.0)
-        em = Emulator(t1, F1, to, rate=1000.0, spin=0.0).start()
+        em = ProcEmulator(t1, F1, to, rate=1000.0, spin=0.0).start()
         assert wait_until(lambda: loop.tared)
 
         def press(key):
@@ -206,7 +205,7 @@ def test_watchdog_holds_and_restarted_stream_waits_for_the_operator(dev, scene):
         assert wait_until(lambda: loop.watchdog.tripped)
         n_trip = loop.cycles
         assert wait_until(lambda: loop.cycles > n_trip + 300)
-        em2 = Emulator(t2, F2, to, rate=1000.0, spin=0.0).start()
+        em2 = ProcEmulator(t2, F2, to, rate=1000.0, spin=0.0).start()
         # stream back (300 samples), foot still at X: no key yet
         n0 = loop.n_samples
         assert wait_until(lambda: loop.n_samples > n0 + 300)

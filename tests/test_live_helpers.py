@@ -5,14 +5,19 @@ All forces are synthetic (the device model's readings at given poses).
 
 from __future__ import annotations
 
+import json
+import os
 import socket
+import subprocess
+import sys
+import tempfile
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from footteleop.input.pacing import sleep_until
 from footteleop.input.wire import encode_datagram
 
 
@@ -67,29 +72,120 @@ class Trace:
         return np.array([r[3] for r in self.rows], dtype=bool)
 
 
-class RawUdpDevice(threading.Thread):
+_CHILD = Path(__file__).with_name("live_child.py")
+_CHILDREN: list = []                          # device processes, killed after each test
+
+
+def _child_env() -> dict:
+    """The child imports the footteleop this test imports (a worktree's, not the install's)."""
+    import footteleop
+
+    env = dict(os.environ)
+    root = str(Path(footteleop.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+class RawUdpDevice:
     """Sends ``frames`` (a list of bytes, or of (t_offset s, bytes)) to 127.0.0.1:port, plain
-    ones ``rate`` per second (absolute deadlines). ``marks`` records perf_counter at chosen
-    frame indices."""
+    ones ``rate`` per second (absolute deadlines), from its own process (live_child.py: a
+    device that pauses whenever the test process does would be a real stream gap). ``marks``
+    records perf_counter at chosen frame indices (available after :meth:`join`)."""
 
     def __init__(self, port, frames, rate=1000.0, marks=()):
-        super().__init__(daemon=True)
-        self.port, self.frames, self.rate = port, frames, rate
-        self.marks = {k: None for k in marks}
+        self.port = int(port)
+        offs, data = [], []
+        for k, fr in enumerate(frames):
+            dt, fr = fr if isinstance(fr, tuple) else (k / rate, fr)
+            offs.append(dt)
+            data.append(bytes(fr))
+        self._tmp = tempfile.NamedTemporaryFile(suffix=".npz", delete=False)
+        self._tmp.close()
+        np.savez(self._tmp.name, offsets=np.asarray(offs, float),
+                 lengths=np.array([len(d) for d in data], np.int64),
+                 blob=np.frombuffer(b"".join(data), np.uint8),
+                 marks=np.asarray(list(marks), np.int64))
+        self.marks = {int(k): None for k in marks}
+        self.proc = None
 
-    def run(self):
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        t0 = time.perf_counter()
-        for k, fr in enumerate(self.frames):
-            if isinstance(fr, tuple):
-                dt, fr = fr
-            else:
-                dt = k / self.rate
-            sleep_until(t0 + dt, 0.0)
-            if k in self.marks:
-                self.marks[k] = time.perf_counter()
-            s.sendto(fr, ("127.0.0.1", self.port))
-        s.close()
+    def start(self):
+        self.proc = subprocess.Popen([sys.executable, str(_CHILD), "raw", self._tmp.name,
+                                      str(self.port)], stdout=subprocess.PIPE, text=True,
+                                     env=_child_env())
+        _CHILDREN.append(self.proc)
+        return self
+
+    def join(self, timeout=None):
+        try:
+            out, _ = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+        finally:
+            os.unlink(self._tmp.name)
+        assert self.proc.returncode == 0, f"live_child.py raw exited {self.proc.returncode}"
+        res = json.loads(out.strip().splitlines()[-1])
+        self.marks = {int(k): v for k, v in res["marks"].items()}
+
+
+class ProcEmulator:
+    """footteleop's :class:`~footteleop.input.emulator.Emulator` in its own process (see
+    live_child.py), with the attributes the live tests use: ``start()`` (returns self, once it
+    sends), ``stop()``, ``sent``, ``dropped``, ``path`` (a pty's), ``send_time(t_device)``."""
+
+    def __init__(self, t, forces, to, **kwargs):
+        self._tmp = tempfile.NamedTemporaryFile(suffix=".npz", delete=False)
+        self._tmp.close()
+        np.savez(self._tmp.name, t=np.asarray(t, float), forces=np.asarray(forces, float))
+        self._args = [sys.executable, str(_CHILD), "emulator", self._tmp.name,
+                      json.dumps(dict(kwargs, to=to))]
+        self.proc = None
+        self.epoch = self.path = None
+        self.clock0_us = int(kwargs.get("clock0_us", 0))
+        self._final = None
+
+    def start(self):
+        self.proc = subprocess.Popen(self._args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     text=True, env=_child_env())
+        _CHILDREN.append(self.proc)
+        first = self.proc.stdout.readline()
+        assert first, f"live_child.py emulator died at start (exit {self.proc.wait()})"
+        hello = json.loads(first)
+        self.epoch, self.path = hello["epoch"], hello["path"]
+        return self
+
+    def _ask(self, cmd):
+        self.proc.stdin.write(cmd + "\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def stats(self) -> dict:
+        if self._final is not None:
+            return self._final
+        if self.proc is None:
+            return {"sent": 0, "dropped": 0, "slips": 0}
+        return self._ask("stat")
+
+    @property
+    def sent(self) -> int:
+        return self.stats()["sent"]
+
+    @property
+    def dropped(self) -> int:
+        return self.stats()["dropped"]
+
+    def send_time(self, t_device: float) -> float:
+        return self.epoch + t_device - self.clock0_us * 1e-6
+
+    def stop(self) -> None:
+        if self._final is not None or self.proc is None:
+            return
+        self._final = self._ask("stop")
+        self.proc.stdin.close()
+        self.proc.wait(60)
+        self.proc.stdout.close()
+        os.unlink(self._tmp.name)
+        assert self._final.get("error") is None, f"emulator failed: {self._final['error']}"
 
 
 def datagrams(F, seq0=0, rate=1000.0):
@@ -129,6 +225,11 @@ def no_loop_outlives_its_test():
     thread running into the next test."""
     yield
     stop_leftover_loops()
+    while _CHILDREN:                         # device processes a failed test left running
+        proc = _CHILDREN.pop()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 def wait_until(cond, timeout: float = 60.0, poll: float = 0.005) -> bool:
