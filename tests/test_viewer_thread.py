@@ -54,10 +54,15 @@ def test_draws_at_most_rate_hz_and_latest_wins():
             if fake.calls and fake.calls[-1][2].t == last * 1e-3:
                 break
             time.sleep(0.02)
-    starts = np.array([c[1] for c in fake.calls])
-    assert len(starts) >= 2
+    # the thread's own stamp of each draw's start: the cap is on when draws start (the fake's
+    # stamp inside update() can be late by a stall of the thread in between: two fake stamps
+    # 0.05 ms apart after a 39 ms late one were seen on a loaded host, 21 Dec)
+    starts = np.array(vt.draw_times)
+    assert len(starts) >= 2 and len(starts) == len(fake.calls)
     # every gap between draws is at least one period (sleep never returns early)
     assert np.diff(starts).min() >= 1.0 / rate - 1e-4
+    # ... and each draw ran after its start
+    assert all(c[1] >= s for c, s in zip(fake.calls, starts))
     assert vt.published == i
     assert vt.drawn == len(fake.calls) < i  # older snapshots were dropped, not queued
     assert fake.calls[-1][2].t == pytest.approx(last * 1e-3)  # the newest one was drawn
