@@ -75,9 +75,9 @@ def bench_ik_collision(n: int, arm: BenchArm | None = None) -> dict[str, dict]:
         td[i] = clock() - t0
     rows["collision_distance_us"] = {**summarize(td).as_dict(),
                                      "evaluations": int(limit2.pairs.evaluations),
-                                     "pairs": int(np.isfinite(limit2.pairs.base).sum()),
+                                     "pairs": limit2.pairs.n_pairs,
                                      "what": "CollisionLimit.update + observe: pair bounds + exact "
-                                             "distances where a bound is below max(d_i, run min)"}
+                                             "distances where a bound is below max(d_i, run min - tol)"}
     rows["ik_collision_active_us"] = bench_collision_course(arm)
     return rows
 

@@ -36,6 +36,11 @@ The rows use d_s + ``margin`` (0.1 mm) in place of d_s: they are first order, an
 slides along an obstacle at the rows' limit loses distance to second order every cycle (without
 the margin the instrument course of footteleop.ik.course ends 21 um inside d_s).
 
+Which pairs are evaluated: footteleop.robot.pairs (per-capsule motion bounds M_k from the joint
+steps, :meth:`CollisionLimit._reach`). The rows see exactly the pairs an evaluation of every
+pair would find inside d_i; the report's ``run_min`` is exact below d_i and at most
+``report_tolerance`` (0.05 mm) above the true minimum otherwise.
+
 Units: d, d_i, d_s m; xi m/s; dt s; dq rad.
 """
 
@@ -46,7 +51,7 @@ import numpy as np
 
 DEFAULTS = {"enabled": True, "influence_distance": 0.020, "security_distance": 0.005,
             "approach_speed": 0.10, "obstacle_velocity": True, "eps": 1e-6, "rcm_soft": 1e4, "primal_tol": 1e-10,
-            "margin": 1e-4}
+            "margin": 1e-4, "report_tolerance": 5e-5, "coherent": True}
 
 
 class CollisionLimit:
@@ -80,10 +85,15 @@ class CollisionLimit:
         # instrument course, footteleop.ik.course, without it)
         self.margin = float(p["margin"])
         self.world, self.name = world, name
-        self.pairs = world.pairs(name)
+        # the report's minimum: exact below d_i, within report_tolerance (m) above it;
+        # coherent=False: the reference form, every pair evaluated every cycle
+        self.pairs = world.pairs(name, tol=float(p["report_tolerance"]),
+                                 coherent=bool(p["coherent"]))
         self.bodies = world.arms[name]
-        self.rho = self._reach(self.bodies)
-        self.moved = 0.0
+        self.reach = self._reach(self.bodies)      # (nq, K) m/rad
+        self._rmax = self.reach.max(axis=1)
+        self._A = np.zeros(self.reach.shape[0])     # rad: sum over steps of |dq_i|
+        self.moved_max = 0.0                         # m: A . max_k R[:, k]
         self._q_last = None
         self._data = None
         self._homs: dict = {}
@@ -94,20 +104,60 @@ class CollisionLimit:
 
     @staticmethod
     def _reach(bodies) -> np.ndarray:
-        """rho (nq,): rho_i bounds the distance from joint i's axis to any capsule axis point
-        moved by joint i, in every configuration (m): the chain of joint offsets from joint i to
-        the capsule's joint plus the farther capsule end. Then a step dq moves every axis point
-        by at most sum_i |dq_i| rho_i (rotations about axes at most rho_i away)."""
+        """R (nq, K): R[i, k] bounds how far any axis point of capsule k moves per unit of joint i
+        (m/rad), in every configuration, so that a step dq moves capsule k's axis points by at
+        most sum_i |dq_i| R[i, k] (m; along the straight joint-space path, then any path between
+        the two states). A joint with motion subspace (v, w) in its own frame moves a point p
+        (in that frame) at |v + w x p| <= |v| + |w| perp(p) per unit, perp(p) = p's distance from
+        the axis line through the joint origin:
+
+            joint i carries capsule k:  perp of the farther of the two ends (perp is convex)
+            joint i an ancestor:       perp(t_c) + sum_m |t_m| + max(|a|, |b|)
+
+        t_c the placement of the chain's next joint c in joint i's frame (fixed in it), t_m those
+        of the joints after c up to the capsule's, a, b the capsule's ends in its joint's frame
+        (triangle inequality). 0 where joint i does not carry the capsule. Link1 of the Panda:
+        0.075 m/rad (its axis lies next to joint 1's); the shaft: up to ~1.5 m/rad."""
+        from ..errors import RobotError
+
         m = bodies.arm.model
-        off = [float(np.linalg.norm(m.jointPlacements[j].translation)) for j in range(m.njoints)]
-        rho = np.zeros(m.nq)
-        for c in bodies.caps:
-            if c.joint == 0:
-                continue
+        data = m.createData()
+        import pinocchio as pin
+
+        pin.forwardKinematics(m, data, pin.neutral(m))
+        R = np.zeros((m.nv, len(bodies.caps)))
+        for k, c in enumerate(bodies.caps):
+            chain = []
+            j = c.joint
+            while j > 0:
+                chain.append(j)
+                j = m.parents[j]
+            chain.reverse()                          # root side first, the capsule's joint last
             end = max(float(np.linalg.norm(c.a)), float(np.linalg.norm(c.b)))
-            for i in range(1, c.joint + 1):
-                rho[i - 1] = max(rho[i - 1], sum(off[i + 1:c.joint + 1]) + end)
-        return rho
+            for n, i in enumerate(chain):
+                if m.joints[i].nv != 1:
+                    raise RobotError(f"joint {m.names[i]!r}: motion bounds need 1-dof joints")
+                S = np.asarray(data.joints[i].S, float).ravel()
+                v, w = S[:3], S[3:]
+                nw = float(np.linalg.norm(w))
+                u = w / nw if nw > 0 else w
+
+                def perp(p):
+                    p = np.asarray(p, float)
+                    return float(np.linalg.norm(p - (p @ u) * u))
+                if i == c.joint:
+                    far = max(perp(c.a), perp(c.b))
+                else:
+                    nxt = chain[n + 1]
+                    far = (perp(m.jointPlacements[nxt].translation)
+                           + sum(float(np.linalg.norm(m.jointPlacements[x].translation))
+                                 for x in chain[n + 2:]) + end)
+                R[m.joints[i].idx_v, k] = float(np.linalg.norm(v)) + nw * far
+        return R
+
+    def moved_caps(self) -> list:
+        """M_k (K floats, m): how far capsule k's axis points can have moved since the start."""
+        return (self._A @ self.reach).tolist()
 
     @property
     def run_min(self) -> float:
@@ -143,23 +193,29 @@ class CollisionLimit:
                 [r[0] * b[0] + r[1] * b[1] + r[2] * b[2] + r[3] for r in (r0, r1, r2)])
 
     def update(self, q, data) -> list:
-        """Contacts inside d_i at q (data: forward kinematics at q done). Adds the motion bound
-        sum_i |q_i - q_last_i| rho_i to ``moved`` first (any jump of q is covered)."""
+        """Contacts inside d_i at q (data: forward kinematics at q done). Adds |q - q_last| to
+        the joints' cumulative motion A first (any jump of q is covered); the capsules' bounds
+        are M_k = sum_i A_i R[i, k] (m, :meth:`_reach`), computed only when the PairSet checks
+        a row, and ``moved_max`` = sum_i A_i max_k R[i, k] bounds their increments."""
         if self._q_last is not None:
             d = np.subtract(q, self._q_last)
-            self.moved += float(np.abs(d, out=d) @ self.rho)
+            self._A += np.abs(d, out=d)
             self._q_last[:] = q
+            self.moved_max = float(self._A @ self._rmax)
         else:
             self._q_last = np.array(q, float)
-        self.contacts = self.pairs.query(self._ends(data), self.moved, self.d_i, track=False)
+        self.contacts = self.pairs.query(self._ends(data), self.moved_caps, self.d_i,
+                                         track=False, moved_max=self.moved_max)
         return self.contacts
 
     def observe(self) -> None:
-        """Bring ``run_min`` up to date at the q of the last :meth:`update` (the report's exact
-        minimum: pairs that could be below it are evaluated). Outside the IK step: the rows
-        need only the pairs inside d_i, the report needs the closest pair wherever it is."""
+        """Bring ``run_min`` up to date at the q of the last :meth:`update`: exact when below
+        d_i, else within ``report_tolerance`` above the true minimum (footteleop.robot.pairs).
+        Outside the IK step: the rows need only the pairs inside d_i, the report the closest
+        pair wherever it is."""
         if self._q_last is not None:
-            self.pairs.query(self._ends_at, self.moved, self.d_i, track=True)
+            self.pairs.query(self._ends_at, self.moved_caps, self.d_i, track=True,
+                             moved_max=self.moved_max)
 
     # ------------------------------------------------------------------ inequalities
     def compute_qp_inequalities(self, data) -> tuple[np.ndarray, np.ndarray]:
@@ -234,4 +290,5 @@ def collision_for(scene, arm, dt: float):
     from ..robot.collision import Clearance, CollisionWorld
 
     world = CollisionWorld(scene)
-    return CollisionLimit(world, arm.name, dt, config=cfg), Clearance(world, exclude=arm.name)
+    lim = CollisionLimit(world, arm.name, dt, config=cfg)
+    return lim, Clearance(world, exclude=arm.name, exact_below=lim.d_i, tol=lim.pairs.tol)

@@ -17,10 +17,10 @@ modelled). Not modelled: the patient's organs (the box is the abdomen's outline)
 staff.
 
 Distance of a pair: the closed forms of footteleop.robot.distance (m, negative = overlap).
-Which pairs are computed in a cycle: ``PairSet`` (temporal coherence). Each pair keeps its last
-exact distance and each arm a cumulative bound on how far its capsule axes have moved; a pair is
-recomputed only when that lower bound falls below the caller's threshold (the IK's influence
-distance, or the smallest distance so far for the report's exact minimum).
+Which pairs are computed in a cycle: ``PairSet`` (footteleop.robot.pairs: temporal coherence).
+Each pair keeps its last exact distance, each capsule of the row arm and each column arm a
+cumulative bound on how far its axes have moved; a pair is recomputed only when that lower bound
+falls below the caller's threshold (the IK's influence distance, or the report's minimum so far).
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ import pinocchio as pin
 
 from .capsules import Capsule, arm_capsules
 from .distance import segment_box, segment_segment
+from .pairs import PairSet
 
 
 class Contact(NamedTuple):
@@ -52,7 +53,13 @@ class Contact(NamedTuple):
 
 
 class ArmBodies:
-    """One arm's capsules and their current world endpoints A, B (K, 3) and velocities."""
+    """One arm's capsules and their current world endpoints A, B (K, 3) and velocities.
+
+    Motion bounds (m, cumulative over updates): ``moved_caps`` (K,), capsule k's
+    M_k += max(|a_k' - a_k|, |b_k' - b_k|) (a rigid motion displaces the axis points affinely,
+    so none moves further than the farther end), as the list ``moved_l``; ``moved`` += the
+    largest of those (one bound for every capsule of the arm, as a PairSet's column).
+    """
 
     def __init__(self, arm):
         self.arm = arm
@@ -78,8 +85,11 @@ class ArmBodies:
         self.VA, self.VB = self._V[:K], self._V[K:]
         self.t: float | None = None
         self.moved = 0.0        # m: cumulative bound on how far any axis point has moved
+        self.moved_caps = np.zeros(K)     # m: the same per capsule
         self.update(arm.q_home)
         self.moved = 0.0
+        self.moved_caps[:] = 0.0
+        self.moved_l = self.moved_caps.tolist()
         self.VA[:] = 0.0
         self.VB[:] = 0.0
 
@@ -105,11 +115,15 @@ class ArmBodies:
             np.multiply(D, 1.0 / (t - self.t), out=self._V)
         # rigid motion is affine along each segment: its axis points move at most as far as
         # the farther of its two ends
-        self.moved += float(np.sqrt((D * D).sum(axis=1).max()))
+        K = len(self.caps)
+        e = np.sqrt((D * D).sum(axis=1))
+        m = np.maximum(e[:K], e[K:])
+        self.moved_caps += m
+        self.moved_l = self.moved_caps.tolist()
+        self.moved += float(m.max())
         self._P[:] = P
         self.t = t
         # as lists for the float distance code (one conversion per update, not per pair)
-        K = len(self.caps)
         Pl, Vl = P.tolist(), self._V.tolist()
         self.Al, self.Bl, self.VAl, self.VBl = Pl[:K], Pl[K:], Vl[:K], Vl[K:]
 
@@ -174,11 +188,11 @@ class CollisionWorld:
         n = _unit(p, c) if dist > 1e-9 else (0.0, 0.0, 1.0)   # inside: push up, out of the box
         return Contact(dist - me.radius_l[i], i, s, p, n, box.name, (0.0, 0.0, 0.0))
 
-    def pairs(self, name: str, others=None) -> "PairSet":
+    def pairs(self, name: str, others=None, **kw) -> PairSet:
         """The checked pairs of arm ``name`` against ``others`` (default: all other arms) and the
-        boxes."""
+        boxes; ``kw``: PairSet's ``tol``, ``coherent``."""
         others = tuple(n for n in self.arms if n != name) if others is None else tuple(others)
-        return PairSet(self, name, others)
+        return PairSet(self, name, others, **kw)
 
     def clearance(self) -> tuple[float, str]:
         """(d_min m, pair label) over every checked pair at the arms' current state (exact; a
@@ -186,7 +200,7 @@ class CollisionWorld:
         best, label = math.inf, ""
         names = list(self.arms)
         for k, n in enumerate(names):
-            ps = self.pairs(n, names[k + 1:])
+            ps = self.pairs(n, names[k + 1:], coherent=False)
             ps.query(ps.endpoint_fn(), 0.0, 0.0)
             if ps.run_min < best:
                 best, label = ps.run_min, ps.label
@@ -200,126 +214,23 @@ def _unit(p, x) -> tuple:
     return (dx / n, dy / n, dz / n) if n > 1e-12 else (0.0, 0.0, 1.0)
 
 
-class PairSet:
-    """The pairs of one arm (rows: its bodies) against other arms' bodies and the boxes
-    (columns), with temporal coherence: a pair is evaluated exactly only when its lower bound
-
-        lb = d(t_e) - (moved_row(t) - moved_row(t_e)) - (moved_col(t) - moved_col(t_e))
-
-    falls below max(threshold, run_min), d(t_e) being its exact distance when last evaluated and
-    ``moved`` each arm's cumulative bound on how far any point of its capsule axes has moved
-    (m; the distance between two capsules changes at most by the sum of the two axes' motions).
-    ``arm_min`` / ``arm_label`` (arm - arm pairs) and ``env_min`` / ``env_label`` (arm - box
-    pairs): the smallest exact distance seen and its pair (m), the exact minimum over every
-    query, since every pair that could have been below it was evaluated; ``run_min`` / ``label``
-    the smaller of the two.
-    """
-
-    def __init__(self, world: CollisionWorld, name: str, others: tuple):
-        self.world, self.name, self.others = world, name, tuple(others)
-        me = world.arms[name]
-        self.me = me
-        self.cols = []
-        owner, masks = [], []
-        for k, o in enumerate(self.others):
-            ob = world.arms[o]
-            self.cols += [(ob, j) for j in range(len(ob.caps))]
-            owner += [k] * len(ob.caps)
-            masks.append(world.arm_excluded(me, ob))
-        self.cols += [(None, k) for k in range(len(world.boxes))]
-        owner += [len(self.others)] * len(world.boxes)     # the boxes never move
-        masks.append(world.box_excluded(me))
-        self._owner = np.array(owner)
-        self._movers = [world.arms[o] for o in self.others]
-        self.excluded = np.hstack(masks)
-        self.base = np.where(self.excluded, np.inf, -np.inf)   # -inf: never evaluated
-        self._flat = self.base.reshape(-1)
-        self._ncol = self.base.shape[1]
-        self._base_min = -np.inf
-        self._is_box = np.arange(self._ncol) >= len(self.cols) - len(world.boxes)
-        self._is_box_l = self._is_box.tolist()
-        self.evaluations = 0
-        self.reset_min()
-
-    def endpoint_fn(self):
-        """Endpoints of the row arm's capsule i from its ArmBodies state (a, b as lists)."""
-        A, B = self.me.A.tolist(), self.me.B.tolist()
-        return lambda i: (A[i], B[i])
-
-    def query(self, ends, moved_row: float, threshold: float, track: bool = True) -> list:
-        """Contacts (footteleop.robot.collision.Contact) with d < threshold (m) at the current
-        state. ``ends(i)`` -> (a, b): the row capsule i's world endpoints now (called only for
-        the pairs evaluated); ``moved_row``: the row arm's cumulative motion bound (m).
-        ``track``: also evaluate every pair that could be below the minima (exact run minima);
-        without it only the pairs that could be below ``threshold`` (the IK's need), and the
-        minima are updated from those alone."""
-        mc = [m.moved for m in self._movers]
-        # thresholds of the arm - arm and the arm - box columns (finite: base is +inf where
-        # a pair is excluded and must stay so)
-        if track:
-            ta = min(threshold if threshold > self.arm_min else self.arm_min, 1e9)
-            te = min(threshold if threshold > self.env_min else self.env_min, 1e9)
-        else:
-            ta = te = threshold
-        if self._base_min - moved_row - (max(mc) if mc else 0.0) >= (ta if ta > te else te):
-            return []                            # no pair can be below its threshold
-        mcol = np.array(mc + [0.0])[self._owner]
-        LB = self.base - moved_row
-        LB -= mcol
-        LB -= np.where(self._is_box, te, ta) if ta != te else ta
-        todo = np.flatnonzero(LB.reshape(-1) < 0.0).tolist()
-        out = []
-        w, me, name = self.world, self.me, self.name
-        mcl = mcol.tolist()
-        cache = {}
-        for f in todo:
-            i, c = divmod(f, self._ncol)
-            if i not in cache:
-                cache[i] = ends(i)
-            a, b = cache[i]
-            o, j = self.cols[c]
-            ct = (w._capsule_pair(me, i, a, b, o, j) if o is not None
-                  else w._box_pair(me, i, a, b, w.boxes[j]))
-            self._flat[f] = ct.d + moved_row + mcl[c]
-            self.evaluations += 1
-            if self._is_box_l[c]:
-                if ct.d < self.env_min:
-                    self.env_min, self.env_label = ct.d, f"{name}.{me.names[i]} - {ct.other}"
-            elif ct.d < self.arm_min:
-                self.arm_min, self.arm_label = ct.d, f"{name}.{me.names[i]} - {ct.other}"
-            if ct.d < threshold:
-                out.append(ct)
-        if todo:
-            self._base_min = float(self.base.min())
-        return out
-
-    def reset_min(self) -> None:
-        """Start a new run: forget the minima (the pair bounds stay valid)."""
-        self.arm_min, self.arm_label = math.inf, ""
-        self.env_min, self.env_label = math.inf, ""
-
-    @property
-    def run_min(self) -> float:
-        return min(self.arm_min, self.env_min)
-
-    @property
-    def label(self) -> str:
-        return self.arm_label if self.arm_min <= self.env_min else self.env_label
-
-
 class Clearance:
     """The pairs of ``world`` not involving arm ``exclude`` (the pairs of that arm live in its
-    IK's CollisionLimit), for the report: :meth:`observe` after the other arms moved."""
+    IK's CollisionLimit), for the report: :meth:`observe` after the other arms moved. Minima
+    below ``exact_below`` (m) are exact, above it within the PairSets' ``tol``
+    (footteleop.robot.pairs); ``kw``: PairSet options."""
 
-    def __init__(self, world: CollisionWorld, exclude: str | None = None):
+    def __init__(self, world: CollisionWorld, exclude: str | None = None,
+                 exact_below: float = 0.0, **kw):
         names = [n for n in world.arms if n != exclude]
         self.world = world
-        self.sets = [world.pairs(n, names[k + 1:]) for k, n in enumerate(names)]
+        self.exact_below = float(exact_below)
+        self.sets = [world.pairs(n, names[k + 1:], **kw) for k, n in enumerate(names)]
         self.observe()
 
     def observe(self) -> None:
         for ps in self.sets:
-            ps.query(ps.endpoint_fn(), ps.me.moved, 0.0)
+            ps.query(ps.endpoint_fn(), ps.me.moved_l, self.exact_below, moved_max=ps.me.moved)
 
     def reset(self) -> None:
         for ps in self.sets:
