@@ -233,3 +233,27 @@ def test_clamp_at_a_position_limit_stops_the_reference(parts):
     assert sat.step(q1, sm.state[0], dq=dq) and sat.saturated[1]
     _, v, a = sm.state
     assert v[1] == 0.0 and a[1] == 0.0
+
+
+def test_float_tracking_and_saturation_equal_the_array_reference(parts):
+    """CommandTracking.step (ToolPose floats, the shadow on lists) and Saturation.lag on those
+    floats against step_reference (arrays, TrajectoryStage.step): the saturating roll course
+    gives the same cycles bit for bit, saturation clamps included."""
+    dev = parts[0]
+    F = roll_forces(dev)
+    fast, ref = restricted(parts), restricted(parts)
+    ref.tracking.step = ref.tracking.step_reference      # instance attribute: the old form
+    keys = ("q", "r", "r_smoothed", "saturated")
+    floats = ("command_error", "command_roll_error", "smoothed_error", "smoothed_roll_error")
+    sat = 0
+    for k, f in enumerate(F):
+        a, b = fast.step(f, k * DT), ref.step(f, k * DT)
+        for p_, o in ((fast, a), (ref, b)):
+            if o.reason == "disengaged":
+                p_.engage()
+        for key in keys:
+            assert np.array_equal(getattr(a, key), getattr(b, key), equal_nan=True), (k, key)
+        assert [getattr(a, x) for x in floats] == [getattr(b, x) for x in floats], k
+        sat += bool(a.saturated.any())
+    assert sat > 100                      # the clamp path ran (ToolPose.arrays in achieved)
+    assert isinstance(ref.tracking.fk, tuple) and not isinstance(fast.tracking.fk, tuple)

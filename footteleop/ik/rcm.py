@@ -76,20 +76,33 @@ class RcmFrame:
 
     def pose_floats(self, pan: float, tilt: float, insertion: float, roll: float):
         """(R, t) of the tool tip as plain floats: R row-major (9,), t (3,). The same rotation as
-        Rz(pan) Ru(tilt) R_ref Rz(roll), written out on scalars because at 1 kHz three 3x3
-        products of tiny NumPy arrays cost more than the arithmetic (docs/benchmarks.md)."""
+        Rz(pan) Ru(tilt) R_ref Rz(roll) (:meth:`pose_matrices`, the reference form), written out
+        on scalars because at 1 kHz three 3x3 products of tiny NumPy arrays cost more than the
+        arithmetic (docs/benchmarks.md); unrolled (no list) since it runs four times a cycle:
+
+            X = R_ref + sin(tilt) K R_ref + (1 - cos(tilt)) K^2 R_ref     (= Ru(tilt) R_ref)
+            Y = Rz(pan) X,   R = Y Rz(roll),   t = c + insertion R e_z       (m)"""
         st, vt = math.sin(tilt), 1.0 - math.cos(tilt)
-        x = [a + st * b + vt * c for a, b, c in self._flat]          # Ru(tilt) R_ref
+        (a0, b0, c0), (a1, b1, c1), (a2, b2, c2), (a3, b3, c3), (a4, b4, c4), (a5, b5, c5), \
+            (a6, b6, c6), (a7, b7, c7), (a8, b8, c8) = self._flat
+        x0, x1, x2 = a0 + st * b0 + vt * c0, a1 + st * b1 + vt * c1, a2 + st * b2 + vt * c2
+        x3, x4, x5 = a3 + st * b3 + vt * c3, a4 + st * b4 + vt * c4, a5 + st * b5 + vt * c5
+        y6, y7, y8 = a6 + st * b6 + vt * c6, a7 + st * b7 + vt * c7, a8 + st * b8 + vt * c8
         cp, sp = math.cos(pan), math.sin(pan)
-        y0, y1, y2 = (cp * x[0] - sp * x[3], cp * x[1] - sp * x[4], cp * x[2] - sp * x[5])
-        y3, y4, y5 = (sp * x[0] + cp * x[3], sp * x[1] + cp * x[4], sp * x[2] + cp * x[5])
-        y6, y7, y8 = x[6], x[7], x[8]                                 # Rz(pan) on the left
+        y0, y1, y2 = cp * x0 - sp * x3, cp * x1 - sp * x4, cp * x2 - sp * x5
+        y3, y4, y5 = sp * x0 + cp * x3, sp * x1 + cp * x4, sp * x2 + cp * x5
         cr, sr = math.cos(roll), math.sin(roll)                       # Rz(roll) on the right
         R = (y0 * cr + y1 * sr, y1 * cr - y0 * sr, y2,
              y3 * cr + y4 * sr, y4 * cr - y3 * sr, y5,
              y6 * cr + y7 * sr, y7 * cr - y6 * sr, y8)
         c = self._c
         return R, (c[0] + insertion * y2, c[1] + insertion * y5, c[2] + insertion * y8)
+
+    def pose_matrices(self, r) -> tuple[np.ndarray, np.ndarray]:
+        """Reference form of :meth:`pose_floats`: (R (3, 3), t (3,)) by matrix products."""
+        pan, tilt, ins, roll = (float(v) for v in r)
+        R = _rz(pan) @ self.ru(tilt) @ self.ref @ _rz(roll)
+        return R, self.trocar + ins * R[:, 2]
 
     def rotation_translation(self, r) -> tuple[np.ndarray, np.ndarray]:
         """(R, t) of the tool tip for r (4,), as arrays (no SE3 allocation)."""

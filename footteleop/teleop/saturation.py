@@ -58,6 +58,7 @@ import pinocchio as pin
 
 from ..config import load_toml
 from ..paths import robot_file
+from .tracking import CommandTracking, ToolPose
 
 
 class Saturation:
@@ -66,8 +67,8 @@ class Saturation:
     ik: footteleop.ik.RcmIK. smoother: trajectory.Smoother. tip_margin (m), roll_margin (rad).
     ``saturated`` (4,) bool: coordinates held back this cycle; ``counts`` (4,) cycles per
     coordinate; ``cycles``: cycles with any. r (4,): the reference the IK was given this cycle.
-    ``fk``: the tool pose at q_new (R (3, 3), t (3,)) when the caller has it (saves a forward
-    kinematics). ``dq`` (nq,) rad: this cycle's joint step (q_new - q_old), for the arm's rate
+    ``fk``: the tool pose at q_new (teleop.tracking.ToolPose, or (R (3, 3), t (3,)) arrays)
+    when the caller has it (saves a forward kinematics). ``dq`` (nq,) rad: this cycle's joint step (q_new - q_old), for the arm's rate
     along r (module docstring; None: rate 0). ``tip_lag`` (m), ``roll_lag`` (rad): this
     cycle's FK(q_new) vs r.
     """
@@ -100,16 +101,21 @@ class Saturation:
 
     def achieved(self, q, fk=None) -> np.ndarray:
         """r (4,) of the tool pose at q (the tip projected on the shaft line)."""
+        if isinstance(fk, ToolPose):
+            fk = fk.arrays()
         return self.ik.rcm.from_pose(self._fk(q) if fk is None else fk)
 
     def lag(self, fk, r) -> tuple[float, float]:
-        """(tip m, roll rad) of the tool pose ``fk`` = (R, t) behind the coordinates r."""
-        from .tracking import CommandTracking
-
-        R, t = fk
-        tx, ty, tz = t.tolist()
-        Rt, tt = self.ik.rcm.pose_floats(*(float(v) for v in r))
-        return CommandTracking._errors(R.tolist(), tx, ty, tz, Rt, tt)
+        """(tip m, roll rad) of the tool pose ``fk`` (a ToolPose or (R, t) arrays) behind the
+        coordinates r."""
+        if isinstance(fk, ToolPose):
+            M, (tx, ty, tz) = fk.rows, fk.t
+        else:
+            R, t = fk
+            M, (tx, ty, tz) = R.tolist(), t.tolist()
+        rl = r.tolist() if isinstance(r, np.ndarray) else [float(v) for v in r]
+        Rt, tt = self.ik.rcm.pose_floats(*rl)
+        return CommandTracking._errors(M, tx, ty, tz, Rt, tt)
 
     def band(self, r_a) -> tuple[np.ndarray, np.ndarray]:
         return margin_band(self.ik, self._ins_min, self.tip_margin, self.roll_margin, r_a)

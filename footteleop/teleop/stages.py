@@ -135,6 +135,18 @@ class TrajectoryStage:
         self.acceleration[:] = a
         return self.position, self.velocity, self.acceleration
 
+    def step_lists(self, target: list, target_velocity: list, rate_mode):
+        """:meth:`step` on lists: the smoother's (p, v, a) lists (do not modify); of the arrays
+        only ``position`` is updated (a CycleOutput's r_smoothed is the shadow's position), the
+        shadow of teleop/tracking.py reads the floats."""
+        vm = self._all_position
+        if self.velocity_interface:
+            self._vm[:] = rate_mode
+            vm = self._vm.tolist()
+        out = self.smoother.step_lists(target, target_velocity, vm)
+        self.position[:] = out[0]
+        return out
+
     def batch(self, targets, target_velocities, rate_modes):
         n = len(targets)
         P, V, A = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))

@@ -33,13 +33,28 @@ import numpy as np
 import pinocchio as pin
 
 
+class ToolPose:
+    """The tool pose FK(q) of one cycle: ``rows`` (R's three rows, lists of floats), ``t`` (3
+    floats, m); :meth:`arrays` -> (R (3, 3), t (3,)) only when a caller needs arrays (the
+    saturation, in the cycles the arm lags). Overwritten by every CommandTracking.step."""
+
+    __slots__ = ("rows", "t", "_oM")
+
+    def __init__(self, oM, H):
+        self.rows, self.t, self._oM = (H[0][:3], H[1][:3], H[2][:3]), (H[0][3], H[1][3], H[2][3]), oM
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._oM.rotation, self._oM.translation
+
+
 class CommandTracking:
     """``step(q, r_cmd, w, rate_mode) -> (e_raw, roll_raw, e_s, roll_s)`` once per cycle.
 
     ik: footteleop.ik.RcmIK (model, tool frame, RCM frame, target clamp). shadow: a
     footteleop.teleop.TrajectoryStage of its own (the unclamped twin of the pipeline's), or None
     for the raw reference only (e_s = roll_s = NaN). ``fk``: after ``step``, the tool pose at q
-    as (R (3, 3), t (3,)) arrays, for the saturation.
+    (a ToolPose: floats, arrays on demand), for the saturation. :meth:`step_reference` is the
+    form before 21 Dec (arrays, the shadow through TrajectoryStage.step), for the tests.
     """
 
     def __init__(self, ik, shadow=None):
@@ -66,11 +81,28 @@ class CommandTracking:
     def step(self, q, r_cmd, w, rate_mode):
         pin.framesForwardKinematics(self.model, self.data, q)
         oM = self.data.oMf[self.frame]
+        H = oM.homogeneous.tolist()                  # one conversion: rows of [R | t]
+        self.fk = fk = ToolPose(oM, H)
+        M, (tx, ty, tz) = fk.rows, fk.t
+        rl = r_cmd.tolist()
+        rcm = self.ik.rcm
+        Rt, tt = rcm.pose_floats(*rl)                # no clamp of any kind
+        self.e_raw, self.roll_raw = self._errors(M, tx, ty, tz, Rt, tt)
+        if self.shadow is not None:
+            p, _, _ = self.shadow.step_lists(rl, w.tolist(), rate_mode)
+            Rt, tt = rcm.pose_floats(*p)
+            self.e_s, self.roll_s = self._errors(M, tx, ty, tz, Rt, tt)
+        return self.e_raw, self.roll_raw, self.e_s, self.roll_s
+
+    def step_reference(self, q, r_cmd, w, rate_mode):
+        """:meth:`step` as it was (arrays, ``shadow.step``); ``fk`` then (R, t) arrays."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        oM = self.data.oMf[self.frame]
         R, t = oM.rotation, oM.translation
         self.fk = (R, t)
         M = R.tolist()
         tx, ty, tz = t.tolist()
-        Rt, tt = self.ik.rcm.pose_floats(*r_cmd.tolist())     # no clamp of any kind
+        Rt, tt = self.ik.rcm.pose_floats(*r_cmd.tolist())
         self.e_raw, self.roll_raw = self._errors(M, tx, ty, tz, Rt, tt)
         if self.shadow is not None:
             p, _, _ = self.shadow.step(r_cmd, w, rate_mode)
