@@ -91,8 +91,8 @@ class CollisionLimit:
                                  coherent=bool(p["coherent"]))
         self.bodies = world.arms[name]
         self.reach = self._reach(self.bodies)      # (nq, K) m/rad
-        self._rmax = self.reach.max(axis=1)
-        self._A = np.zeros(self.reach.shape[0])     # rad: sum over steps of |dq_i|
+        self._rmax = self.reach.max(axis=1).tolist()
+        self._A = [0.0] * self.reach.shape[0]       # rad: sum over steps of |dq_i|
         self.moved_max = 0.0                         # m: A . max_k R[:, k]
         self._q_last = None
         self._data = None
@@ -157,7 +157,7 @@ class CollisionLimit:
 
     def moved_caps(self) -> list:
         """M_k (K floats, m): how far capsule k's axis points can have moved since the start."""
-        return (self._A @ self.reach).tolist()
+        return (np.array(self._A) @ self.reach).tolist()
 
     @property
     def run_min(self) -> float:
@@ -197,13 +197,15 @@ class CollisionLimit:
         the joints' cumulative motion A first (any jump of q is covered); the capsules' bounds
         are M_k = sum_i A_i R[i, k] (m, :meth:`_reach`), computed only when the PairSet checks
         a row, and ``moved_max`` = sum_i A_i max_k R[i, k] bounds their increments."""
-        if self._q_last is not None:
-            d = np.subtract(q, self._q_last)
-            self._A += np.abs(d, out=d)
-            self._q_last[:] = q
-            self.moved_max = float(self._A @ self._rmax)
-        else:
-            self._q_last = np.array(q, float)
+        qn = q.tolist() if isinstance(q, np.ndarray) else [float(x) for x in q]
+        if self._q_last is not None:          # 7 floats: a loop costs less than NumPy calls
+            A, mm = self._A, 0.0
+            for j, (x, y, r) in enumerate(zip(qn, self._q_last, self._rmax)):
+                a = A[j] + (x - y if x > y else y - x)
+                A[j] = a
+                mm += a * r
+            self.moved_max = mm
+        self._q_last = qn
         self.contacts = self.pairs.query(self._ends(data), self.moved_caps, self.d_i,
                                          track=False, moved_max=self.moved_max)
         return self.contacts
