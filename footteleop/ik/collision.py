@@ -118,12 +118,12 @@ class CollisionLimit:
         of the joints after c up to the capsule's, a, b the capsule's ends in its joint's frame
         (triangle inequality). 0 where joint i does not carry the capsule. Link1 of the Panda:
         0.075 m/rad (its axis lies next to joint 1's); the shaft: up to ~1.5 m/rad."""
+        import pinocchio as pin
+
         from ..errors import RobotError
 
         m = bodies.arm.model
         data = m.createData()
-        import pinocchio as pin
-
         pin.forwardKinematics(m, data, pin.neutral(m))
         R = np.zeros((m.nv, len(bodies.caps)))
         for k, c in enumerate(bodies.caps):

@@ -14,7 +14,16 @@ and a pair is evaluated exactly only when lb < its threshold. Per-capsule rows m
 turns about joint 1 only, so it moves ~0.075 |dq_1| while the shaft moves ~1.5 m per rad of
 every joint; one bound for the whole arm (until 21 Dec) re-evaluated link1 - table whenever the
 tool moved. Per row and group the smallest b (``_gmin``) is kept: min_c lb = gmin - M_i - S_g,
-one comparison skips a row's whole group.
+one comparison skips a row's whole group. Per query mode, a row checked at t_c gets
+
+    due_i = M_i(t_c) + sum_g S_g(t_c) + min_g (gmin_ig - M_i(t_c) - S_g(t_c) - threshold_g)
+
+and needs no check while M_i + sum_g S_g < due_i (no pair of it can have crossed its threshold);
+no row needs one while moved_max + sum_g S_g < min_i (due_i - M_i(t_c)) + moved_max(t_c), with
+moved_max a scalar whose increments bound every M_i's (the caller's). A cached b only grows when
+re-evaluated (d >= lb), so a due value stays valid across the two modes; a threshold that grows
+(reset_min) discards them. All in floats: at K = 10 rows the (K x columns) NumPy pass of
+21 Dec cost ~150 us per cycle on the 2-core VM, the loop ~10 us and the early exit ~1 us.
 
 Thresholds. The IK's query (``track=False``): its influence distance d_i; every pair with
 d < d_i is evaluated, so the contacts are exactly those of an evaluation of every pair (the
