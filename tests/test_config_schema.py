@@ -40,6 +40,14 @@ FINDINGS = [
     ("scene.toml", r"^damping = 1e-4", "damping = -1", "[ik] damping = -1"),
     ("scene.toml", r"^pan = \[-60\.0, 60\.0\]", "pan = [nan, 60.0]", "[rcm] pan = [nan, 60.0]"),
     ("scene.toml", r"^base_xyz = \[0\.80, 0\.0, 0\.65\]", 'base_xyz = "abc"', "base_xyz = 'abc'"),
+    ("scene.toml", r"^tilt_floor_shallow = -12\.0", "tilt_floor_shallow = -30.0",
+     "[rcm] tilt_floor_shallow = -30.0: must be in [-20, 25) deg"),
+    ("scene.toml", r"^tilt_floor_shallow = -12\.0", "tilt_floor_shallow = nan",
+     "[rcm] tilt_floor_shallow = nan"),
+    ("scene.toml", r"^tilt_floor_depth = 0\.04", "tilt_floor_depth = 0.01",
+     "[rcm] tilt_floor_depth = 0.01: must be in (0.02, 0.2] m"),
+    ("scene.toml", r"^tilt_floor_depth = 0\.04", "tilt_floor_dept = 0.04",
+     "unknown key 'tilt_floor_dept' (did you mean 'tilt_floor_depth'?)"),
     ("teleop.toml", r"^rate_Hz = 1000\.0", "rate_Hz = 1e12", "[pipeline] rate_Hz = 1000000000000.0"),
     ("scene.toml", r"^shaft_length = 0\.35 ", "shaft_lenght = 0.35 ",
      "unknown key 'shaft_lenght' (did you mean 'shaft_length'?)"),
@@ -196,3 +204,22 @@ def test_messages_stay_one_short_line():
     with pytest.raises(ConfigError, match=r"^f: must be a table"):
         check([1, 2], t, "f")
     assert np.isfinite(Num().check(1e308))
+
+
+def test_tilt_floor_keys_go_together_and_absent_keys_are_the_plain_box(tmp_path, monkeypatch):
+    """[rcm] tilt_floor_shallow without tilt_floor_depth is a one-line error naming both; with
+    neither the scene has no floor (the plain box, as before the keys existed)."""
+    from footteleop.robot import load_scene
+
+    d = _robots(tmp_path)
+    monkeypatch.setenv("FOOTTELEOP_ROBOTS", str(d))
+    assert load_scene().tilt_floor is not None            # shipped: the floor is on
+    _edit(d / "scene.toml", r"^tilt_floor_depth = 0\.04", "")
+    with pytest.raises(ConfigError) as ei:
+        load_scene()
+    msg = str(ei.value)
+    assert "\n" not in msg and str(d / "scene.toml") in msg
+    assert "[rcm] tilt_floor_shallow = -12.0: must be given together with tilt_floor_depth" in msg
+    _edit(d / "scene.toml", r"^tilt_floor_shallow = -12\.0", "")
+    s = load_scene()
+    assert s.tilt_floor is None and np.degrees(s.rcm_limits[1, 0]) == pytest.approx(-20.0)

@@ -37,46 +37,68 @@ def rec():
 
 
 def _law_reference(L, u, excess, t, dt, state):
-    """The hybrid law of command/law.py written on arrays (r0, u0, rho in ``state``)."""
+    """The hybrid law of command/law.py written on arrays (r0, u0, rho in ``state``): two
+    passes, the second with tilt's lower limit at the coupled floor of the first's insertion
+    (insertion does not depend on tilt, so the second pass keeps it)."""
     r0, u0, rho, t_latch = state
-    raw = L.sg * (u - u0) + r0 + rho
-    w = np.clip(L.sk * excess[L.source], -L.rate_max, L.rate_max)
-    if L.engage_ramp > 0:
-        w = w * min(1.0, max((t - t_latch) / L.engage_ramp, 0.0))
-    a = np.clip((L.hi - raw) * L._inv_brake, 0, 1) * L.rate_max
-    b = np.clip((raw - L.lo) * L._inv_brake, 0, 1) * L.rate_max
-    w = np.maximum(np.minimum(w, a), -b)
+    lo = L.lo.copy()
+    for _ in range(2 if L.tilt_floor is not None else 1):
+        raw = L.sg * (u - u0) + r0 + rho
+        w = np.clip(L.sk * excess[L.source], -L.rate_max, L.rate_max)
+        if L.engage_ramp > 0:
+            w = w * min(1.0, max((t - t_latch) / L.engage_ramp, 0.0))
+        a = np.clip((L.hi - raw) * L._inv_brake, 0, 1) * L.rate_max
+        b = np.clip((raw - lo) * L._inv_brake, 0, 1) * L.rate_max
+        w = np.maximum(np.minimum(w, a), -b)
+        raw = raw + w * dt
+        r = np.clip(raw, lo, L.hi)
+        if L.tilt_floor is not None:
+            lo[1] = max(L.lo[1], float(L.tilt_floor.floor(r[2])))
     rho = rho + w * dt
-    raw = raw + w * dt
-    r = np.clip(raw, L.lo, L.hi)
     w = np.where(r != raw, 0.0, w)
     return r, w, (r0, u0, rho, t_latch)
 
 
-def test_law_and_deadband_float_paths_equal_array_references():
+@pytest.mark.parametrize("floor", [False, True], ids=["box", "tilt_floor"])
+def test_law_and_deadband_float_paths_equal_array_references(floor):
+    from footteleop.tilt_floor import TiltFloor
+
     cfg = load_command_config()
+    r_init = [0.0, 0.0, 0.1, 0.0]
+    if floor:   # the shipped [rcm] floor, the command started shallow so the sines cross it
+        fl = TiltFloor.from_limits(math.radians(-20), 0.02, math.radians(-12), 0.04)
+        cfg = cfg.with_limits([-2, math.radians(-20), 0.02, -2], [2, 1, 0.2, 2], fl)
+        r_init = [0.0, math.radians(-10), 0.04, 0.0]
     a = cfg.arrays()
     L = HybridLaw(a["source"], a["sign"], a["gain"], a["rate_gain"], a["rate_max"], a["lo"],
-                  a["hi"], cfg.engage_ramp, cfg.limit_brake, r_init=[0.0, 0.0, 0.1, 0.0])
+                  a["hi"], cfg.engage_ramp, cfg.limit_brake, r_init=r_init,
+                  tilt_floor=cfg.tilt_floor)
     db = Deadband(L.source, [[-0.3, 0.2], [-0.1, 0.4], [0.0, 0.0], [-0.5, 0.5]])
     rng = np.random.default_rng(1)
     n = 6000
     tt = np.arange(n) * DT
-    m = 1.6 * np.sin(2 * np.pi * tt[:, None] / 6.0 + [0.0, 1.0, 2.0, 3.0])
+    # D = (x, y, phi, theta) drive pan, insertion, roll, tilt: with the floor, tilt and insertion
+    # in phase so that both go low together
+    m = 1.6 * np.sin(2 * np.pi * tt[:, None] / 6.0 + [0.0, 1.0, 2.0, 1.3 if floor else 3.0])
     m += rng.normal(0, 0.02, (n, 4))                              # past +-1 for ~2 s each way
     ex = np.maximum(0.0, np.abs(m) - 1.0) * 50.0 * np.sign(m)   # isometric beyond the boundary
     U = db.batch(m)                                              # vectorised reference
     L.latch(np.zeros(4), 0.0)
     state = (L.r0.copy(), L.u0.copy(), L.rho.copy(), 0.0)
     near = np.inf
+    on_floor = 0
     for k in range(n):
         u = db.step(m[k])
         assert np.array_equal(u, U[k])
         r, w = L.step(u, ex[k], 0.1 + k * DT, DT)
         r_ref, w_ref, state = _law_reference(L, U[k], ex[k], 0.1 + k * DT, DT, state)
         assert np.allclose(r, r_ref, rtol=0, atol=1e-12) and np.allclose(w, w_ref, rtol=0, atol=1e-12)
+        assert np.allclose(L.rho, state[2], rtol=0, atol=1e-12)
         near = min(near, float(np.min(np.minimum(r - L.lo, L.hi - r))))
+        if floor and r[1] <= L.tilt_lower(r[2]) and L.tilt_lower(r[2]) > L.lo[1] + 1e-3:
+            on_floor += 1
     assert near < 1e-4                                           # the brake zone was exercised
+    assert (on_floor > 100) == floor, on_floor                   # and the raised floor
 
 
 def test_mapping_step_equals_transform(rec):

@@ -13,7 +13,8 @@ from footteleop.robot import load_scene
 @pytest.fixture(scope="module")
 def ik():
     scene = load_scene()
-    return RcmIK(scene.arm("foot"), config=scene.ik, rcm_limits=scene.rcm_limits)
+    return RcmIK(scene.arm("foot"), config=scene.ik, rcm_limits=scene.rcm_limits,
+                 tilt_floor=scene.tilt_floor)
 
 
 def test_home_and_a_box_point_are_reachable_with_a_certificate(ik):
@@ -50,14 +51,20 @@ def test_sampler_counts_corners_and_the_shipped_box_is_reachable(ik):
     assert R.shape == (56, 4)
     assert np.all(R >= ik.rcm_limits[:, 0]) and np.all(R <= ik.rcm_limits[:, 1])
     res = reach.reachable_fraction(ik, n=40)
-    # pinned (issue 11, 21 Dec): with the base at 0.65 m the four shallowest, nearest-vertical
-    # corners at full pan and roll (pan +-60, tilt -20, insertion 20 mm, roll +-90) are out of
-    # reach; every other corner and sample is reachable (2016 samples: 99.55 %, goal 99.9 % not met)
+    # pinned (issue 11, 21 Dec evening): with the coupled tilt floor of the shipped [rcm]
+    # (-12 deg at 20 mm rising to -20 at 40 mm) every corner and sample is reachable; the
+    # shallow corners (tilt -20, insertion 20 mm: 4 of the 16) are projected onto the floor.
+    # Measured over 2016 samples: 100 % (bench accuracy; the plain box: 99.55 %, the four
+    # corners at pan +-60, roll +-90 among its 9 misses)
+    assert res["n"] == 56 and res["projected"] >= 4 and res["fraction"] == 1.0, res["misses"]
+    # without the floor the four shallowest, nearest-vertical corners at full pan and roll are
+    # out of reach again (the test fails if the floor stops being what makes them reachable)
+    plain = reach.reachable_fraction(ik, n=0, tilt_floor=False)
     lim = ik.rcm_limits
-    misses = np.asarray(res["misses"], float).reshape(-1, 4)
+    misses = np.asarray(plain["misses"], float).reshape(-1, 4)
     low_corner = (np.isclose(np.abs(misses[:, 0]), lim[0, 1]) & np.isclose(misses[:, 1], lim[1, 0])
                   & np.isclose(misses[:, 2], lim[2, 0]) & np.isclose(np.abs(misses[:, 3]), lim[3, 1]))
-    assert res["n"] == 56 and low_corner.all() and len(misses) <= 4, res["misses"]
+    assert plain["projected"] == 0 and len(misses) == 4 and low_corner.all(), plain["misses"]
     # an arm whose wrist (joints 5-7) is held near home reaches few corners of the same box
     lo, hi = ik.q_min.copy(), ik.q_max.copy()
     try:
@@ -66,3 +73,21 @@ def test_sampler_counts_corners_and_the_shipped_box_is_reachable(ik):
         assert reach.reachable_fraction(ik, n=0)["fraction"] < 0.5
     finally:
         ik.q_min[:], ik.q_max[:] = lo, hi
+
+
+def test_the_floor_projection_and_the_ik_target_clamp_agree(ik):
+    """A sample below the floor is moved onto it (tilt only), and the IK's target clamp sends a
+    command below the floor to the same pose as its projection; above it, nothing changes."""
+    fl = ik.tilt_floor
+    assert fl is not None
+    r_below = np.array([math.radians(50), math.radians(-19), 0.025, math.radians(30)])
+    P, below = fl.project(r_below[None])
+    assert below[0] and P[0, 1] == pytest.approx(math.radians(-14.0)) and \
+        np.array_equal(P[0, [0, 2, 3]], r_below[[0, 2, 3]])
+    for a, b in zip(ik.target(r_below), ik.target(P[0])):
+        assert np.allclose(a, b, rtol=0, atol=1e-15)
+    r_above = np.array([math.radians(50), math.radians(-13), 0.025, math.radians(30)])
+    assert not fl.project(r_above[None])[1][0]
+    R0, t0 = ik.target(r_above)
+    R1, t1 = ik.target(r_below)
+    assert not np.allclose(t0, t1)        # the clamp lifted r_below to -14, not to -13

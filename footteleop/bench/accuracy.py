@@ -124,7 +124,8 @@ def rcm_reachability(quick: bool, figure: bool = True) -> dict:
 
     scene = load_scene()
     arm = scene.arm("foot")
-    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits)
+    ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits,
+               tilt_floor=scene.tilt_floor)
     out = reach.reachable_fraction(ik, n=200 if quick else REACH_SAMPLES)
     if figure and not quick:
         from pathlib import Path

@@ -47,7 +47,8 @@ def _ik_like(pipe):
     from footteleop.ik import RcmIK
     from footteleop.ik.collision import collision_for
 
-    ik = RcmIK(pipe.arm, pipe.dt, config=pipe.scene.ik, rcm_limits=pipe.scene.rcm_limits)
+    ik = RcmIK(pipe.arm, pipe.dt, config=pipe.scene.ik, rcm_limits=pipe.scene.rcm_limits,
+               tilt_floor=pipe.scene.tilt_floor)
     ik.limit, _ = collision_for(pipe.scene, pipe.arm, pipe.dt)
     return ik
 

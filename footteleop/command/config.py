@@ -61,6 +61,9 @@ class CommandConfig:
     deadman_hold: float = 0.30         # s
     deadman_release: float = 0.40      # N
     input_timeout: float = 0.10        # s
+    # the coupled tilt floor of the robot's [rcm] (footteleop/tilt_floor.py), set by
+    # with_limits; None: tilt's lower limit is the plain box's
+    tilt_floor: object = None
     source: str = field(default="", compare=False)
 
     # Per-coordinate arrays, (4,) in COORDINATES order, for the vectorised law.
@@ -76,8 +79,10 @@ class CommandConfig:
             "hi": np.array([a.limits[1] for a in ax]),
         }
 
-    def with_limits(self, lo, hi) -> "CommandConfig":
-        """The same config with every coordinate's limits intersected with ``[lo, hi]`` (4,)."""
+    def with_limits(self, lo, hi, tilt_floor=None) -> "CommandConfig":
+        """The same config with every coordinate's limits intersected with ``[lo, hi]`` (4,),
+        and tilt's lower limit raised to ``tilt_floor`` (a footteleop.tilt_floor.TiltFloor, the
+        robot's [rcm]; None: none) at shallow insertion."""
         axes = []
         for a, l, h in zip(self.axes, lo, hi):
             nl, nh = max(a.limits[0], float(l)), min(a.limits[1], float(h))
@@ -85,7 +90,17 @@ class CommandConfig:
                 raise ConfigError(f"{self.source or 'command'}: limits of {a.name} "
                                   f"{a.limits} do not overlap the robot's [{l}, {h}]")
             axes.append(replace(a, limits=(nl, nh)))
-        return replace(self, axes=tuple(axes))
+        if tilt_floor is None:
+            tilt_floor = self.tilt_floor
+        if tilt_floor is not None:
+            t, i = axes[COORDINATES.index("tilt")], axes[COORDINATES.index("insertion")]
+            top = tilt_floor.at(i.limits[0])
+            if not top < t.limits[1]:
+                raise ConfigError(f"{self.source or 'command'}: the robot's tilt floor "
+                                  f"({math.degrees(top):.1f} deg at the insertion limit "
+                                  f"{i.limits[0] * 1e3:g} mm) is above tilt's upper limit "
+                                  f"{math.degrees(t.limits[1]):.1f} deg")
+        return replace(self, axes=tuple(axes), tilt_floor=tilt_floor)
 
 
 def _unit(name: str) -> tuple[str, float]:

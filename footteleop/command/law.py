@@ -26,6 +26,22 @@ Limits without wind-up (conditional integration with a brake zone of width b_j =
 with r_raw = r0 + p + rho. Outward rate fades linearly to 0 at the limit (velocity stays
 continuous, no overshoot for dt <= T_brake) and never integrates past it, so backing out of a
 limit responds at once. The position part is saturated by the final clip only (stateless).
+
+Coupled tilt floor (robots/scene.toml [rcm] tilt_floor_shallow / tilt_floor_depth,
+footteleop/tilt_floor.py). Tilt's lower limit depends on this cycle's insertion command:
+
+    lo_tilt(t) = max(lo_tilt, F(r_ins(t))),   F(i) = tilt_lo + s max(0, i_c - i)   (rad; i in m)
+
+r_ins is computed first (it does not depend on tilt), then tilt with lo_tilt(t) in both its
+brake (the outward rate fades to 0 at the coupled floor, so rho never integrates below it and
+backing out of a push into it responds at once) and its clip. F is continuous (slope s rad/m,
+a kink at i_c), so lo_tilt(t) is continuous wherever r_ins is, and so is r_tilt =
+clip(r_raw_tilt, lo_tilt(t), hi_tilt). When the insertion is withdrawn with tilt on the floor,
+the clip carries tilt up: dr_tilt/dt = -s dr_ins/dt for r_ins < i_c (a velocity that steps by
+s dr_ins/dt where r_ins crosses i_c: Ruckig's jerk limit smooths it downstream). rho is not
+changed by the carrying (the operator's mapping is kept): pushing the insertion back in brings
+tilt back down to r_raw_tilt, and the rate part reports w~_tilt = 0 while tilt sits on the floor
+(as on any limit). No floor (keys absent): lo_tilt(t) = lo_tilt, the plain box.
 """
 
 from __future__ import annotations
@@ -46,7 +62,8 @@ class HybridLaw:
     """
 
     def __init__(self, source, sign, gain, rate_gain, rate_max, lo, hi,
-                 engage_ramp: float = 0.25, limit_brake: float = 0.10, r_init=None):
+                 engage_ramp: float = 0.25, limit_brake: float = 0.10, r_init=None,
+                 tilt_floor=None):
         self.source = np.asarray(source, dtype=np.intp)
         self.sign = np.asarray(sign, dtype=float)
         self.sg = self.sign * np.asarray(gain, dtype=float)
@@ -55,6 +72,12 @@ class HybridLaw:
         self.lo = np.asarray(lo, dtype=float)
         self.hi = np.asarray(hi, dtype=float)
         self.engage_ramp = float(engage_ramp)
+        # the coupled tilt floor (module docstring; footteleop.tilt_floor.TiltFloor or None)
+        self.tilt_floor = tilt_floor
+        self._floor = (None if tilt_floor is None else
+                       (tilt_floor.tilt_lo, tilt_floor.depth, tilt_floor.slope))
+        # coordinate order of the step: insertion (2) before tilt (1), whose limit depends on it
+        self._order = (0, 2, 1, 3) if tilt_floor is not None else tuple(range(len(self.lo)))
         self._inv_brake = (1.0 / (self.rate_max * limit_brake) if limit_brake > 0
                            else np.full(len(self.lo), np.inf))
         n = len(self.lo)
@@ -79,11 +102,32 @@ class HybridLaw:
     def from_config(cls, cfg, r_init=None) -> "HybridLaw":
         a = cfg.arrays()
         return cls(a["source"], a["sign"], a["gain"], a["rate_gain"], a["rate_max"], a["lo"],
-                   a["hi"], cfg.engage_ramp, cfg.limit_brake, r_init)
+                   a["hi"], cfg.engage_ramp, cfg.limit_brake, r_init,
+                   getattr(cfg, "tilt_floor", None))
+
+    def tilt_lower(self, insertion: float) -> float:
+        """Tilt's lower limit (rad) at ``insertion`` (m): max(lo_tilt, F(insertion))."""
+        lo = float(self.lo[1])
+        if self._floor is None:
+            return lo
+        t0, ic, s = self._floor
+        f = t0 + s * (ic - insertion) if insertion < ic else t0
+        return f if f > lo else lo
+
+    def clip(self, r, out=None) -> np.ndarray:
+        """r (4,) clipped to the limits: the box, then tilt onto max(lo_tilt, F(r_ins)) with
+        r_ins already clipped (F <= F(lo_ins) < hi_tilt, so the box still holds)."""
+        out = np.empty(len(self.lo)) if out is None else out
+        np.minimum(np.maximum(np.asarray(r, dtype=float), self.lo), self.hi, out=out)
+        if self._floor is not None:
+            lo_t = self.tilt_lower(float(out[2]))
+            if out[1] < lo_t:
+                out[1] = lo_t
+        return out
 
     def reset(self, r, t: float = 0.0) -> None:
         """Start over at command ``r`` (clipped to the limits), u0 = 0."""
-        np.minimum(np.maximum(np.asarray(r, dtype=float), self.lo), self.hi, out=self.r)
+        self.clip(r, out=self.r)
         self.r0[:] = self.r
         self.u0[:] = 0.0
         self.rho[:] = 0.0
@@ -96,7 +140,7 @@ class HybridLaw:
         if r0 is None:
             self.r0[:] = self.r
         else:
-            np.minimum(np.maximum(np.asarray(r0, dtype=float), self.lo), self.hi, out=self.r0)
+            self.clip(r0, out=self.r0)
         self.latches += 1
         self.u0[:] = u
         self.rho[:] = 0.0
@@ -129,6 +173,8 @@ class HybridLaw:
             self.rho[j] += b - raw
             self.r[j] = min(max(b, self.lo[j]), self.hi[j])
             moved = True
+        if moved and self._floor is not None:
+            self.clip(self.r, out=self.r)
         return moved
 
     def step(self, u, excess, t: float, dt: float):
@@ -144,10 +190,18 @@ class HybridLaw:
         ramp = 1.0
         if self.engage_ramp > 0:
             ramp = (t - self.t_latch) / self.engage_ramp
-        r_out, w_out, rho_out = [], [], []
-        for (src, sg, sk, wm, lo, hi, ib), uj, u0, r0, rho in zip(
-                self._consts, u, self.u0.tolist(), self.r0.tolist(), self.rho.tolist()):
-            raw = (uj - u0) * sg + r0 + rho          # r_raw before this step's integration
+        consts = self._consts
+        u0l, r0l = self.u0.tolist(), self.r0.tolist()
+        r_out, w_out, rho_out = [0.0] * len(consts), [0.0] * len(consts), self.rho.tolist()
+        fl = self._floor
+        for j in self._order:
+            src, sg, sk, wm, lo, hi, ib = consts[j]
+            if j == 1 and fl is not None:            # coupled tilt floor at this r_ins
+                d = fl[1] - r_out[2]
+                f = fl[0] + fl[2] * d if d > 0.0 else fl[0]
+                lo = f if f > lo else lo
+            rho = rho_out[j]
+            raw = (u[j] - u0l[j]) * sg + r0l[j] + rho   # r_raw before this step's integration
             w = excess[src] * sk                     # rate part: clip(s k e, +-w_max) * ramp
             # w = 0 (elastic mode, the common case) stays 0 through the brake zone (0 <= a,
             # b <= 0) and integrates nothing: skip it
@@ -174,9 +228,9 @@ class HybridLaw:
             r = lo if r < lo else r
             if r != raw:                             # held on a limit by the clip: no rate velocity
                 w *= 0.0
-            r_out.append(r)
-            w_out.append(w)
-            rho_out.append(rho)
+            r_out[j] = r
+            w_out[j] = w
+            rho_out[j] = rho
         self.r[:] = r_out
         self.w[:] = w_out
         self.rho[:] = rho_out

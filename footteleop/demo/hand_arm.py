@@ -30,7 +30,8 @@ class HandArm:
         self.arm = arm
         self.name = arm.name
         self.dt = float(dt)
-        self.ik = RcmIK(arm, self.dt, config=scene.ik, rcm_limits=scene.rcm_limits)
+        self.ik = RcmIK(arm, self.dt, config=scene.ik, rcm_limits=scene.rcm_limits,
+                        tilt_floor=getattr(scene, "tilt_floor", None))
         self.r_home = self.ik.home_rcm()
         self.smoother = smoother_from_config({**scene.trajectory, "dt": self.dt},
                                              position=self.r_home)

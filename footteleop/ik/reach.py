@@ -22,7 +22,10 @@ bounds the reachable fraction from below.
 
 ``sample_box(limits, n)``: n points of the [rcm] box, uniformly at random (fixed seed) plus its
 16 corners; ``reachable_fraction(ik, limits, n)`` runs the check over them (``bench accuracy``
-prints it as ``rcm_reachable_fraction``; ``figure`` plots where the misses are).
+prints it as ``rcm_reachable_fraction``; ``figure`` plots where the misses are). With the
+scene's coupled tilt floor (footteleop/tilt_floor.py; ``ik.tilt_floor``) the samples below it
+are projected onto it first, tilt <- floor(insertion): the box the command law can output is
+the one sampled, each sample still counting once.
 """
 
 from __future__ import annotations
@@ -112,14 +115,20 @@ def sample_box(limits, n: int, seed: int = 0) -> np.ndarray:
     return np.vstack([corners, lim[:, 0] + rng.random((n, 4)) * (lim[:, 1] - lim[:, 0])])
 
 
-def reachable_fraction(ik, limits=None, n: int = 2000, seed: int = 0) -> dict:
+def reachable_fraction(ik, limits=None, n: int = 2000, seed: int = 0, tilt_floor=None) -> dict:
     """Sample the [rcm] box (``limits`` (4, 2), default ``ik.rcm_limits``) and check each point.
 
-    Seeds after q_home: the solutions of the 8 nearest points already solved (r scaled by the
-    box size). Returns {"fraction", "n", "misses" (list of r of the failures, SI), "worst"
-    (largest tip / roll error among the misses), "tolerances"}."""
+    ``tilt_floor``: a footteleop.tilt_floor.TiltFloor whose underside is projected onto it
+    (None: ``ik.tilt_floor``, if any; False: the plain box). Seeds after q_home: the solutions
+    of the 8 nearest points already solved (r scaled by the box size). Returns {"fraction",
+    "n", "projected" (samples moved onto the floor), "misses" (list of r of the failures, SI),
+    "miss_tip_error_mm", "miss_roll_error_deg", "tolerances", "tilt_floor"}."""
     lim = np.asarray(ik.rcm_limits if limits is None else limits, float)
+    floor = getattr(ik, "tilt_floor", None) if tilt_floor is None else tilt_floor or None
     R = sample_box(lim, n, seed)
+    below = np.zeros(len(R), bool)
+    if floor is not None:
+        R, below = floor.project(R)
     span = lim[:, 1] - lim[:, 0]
     # order by distance from home so continuation seeds come from close, already solved points
     home = ik.home_rcm()
@@ -139,6 +148,8 @@ def reachable_fraction(ik, limits=None, n: int = 2000, seed: int = 0) -> dict:
         else:
             misses.append((r, res))
     return {"fraction": float(ok.mean()), "n": int(len(R)), "box": lim.tolist(),
+            "projected": int(below.sum()),
+            "tilt_floor": None if floor is None else floor.as_dict(),
             "misses": [m[0].tolist() for m in misses],
             "miss_tip_error_mm": [m[1].tip_error * 1e3 for m in misses],
             "miss_roll_error_deg": [math.degrees(m[1].roll_error) for m in misses],
@@ -164,6 +175,12 @@ def figure(result: dict, path) -> None:
         names = ("pan (deg)", "tilt (deg)", "insertion (mm)", "roll (deg)")
         a.set_xlabel(names[i])
         a.set_ylabel(names[j])
+    fl = result.get("tilt_floor")
+    if fl:                      # the coupled tilt floor in the tilt-insertion panel
+        i = np.linspace(lim[2, 0], lim[2, 1], 50)
+        f = fl["tilt_lo_deg"] + fl["slope_deg_per_mm"] * 1e3 * np.maximum(0.0, fl["depth_m"] - i)
+        ax[1].plot(f, i * 1e3, c="0.4", lw=1, label="tilt floor")
+        ax[1].legend(loc="upper right", fontsize=8)
     fig.suptitle(f"[rcm] box: {100 * result['fraction']:.2f} % of {result['n']} samples reachable "
                  "(red: no solution found)")
     fig.tight_layout()

@@ -104,11 +104,13 @@ class RcmIK:
     """Differential IK for ``arm`` (footteleop.robot.Arm) about its trocar.
 
     Parameters default to the ``[ik]`` section of robots/scene.toml (pass ``config=scene.ik``)
-    and may be overridden by keyword. ``rcm_limits`` (4, 2) clamps r targets (None: no clamp).
+    and may be overridden by keyword. ``rcm_limits`` (4, 2) clamps r targets (None: no clamp);
+    ``tilt_floor`` (footteleop.tilt_floor.TiltFloor, the scene's ``tilt_floor``) raises the
+    clamp's tilt lower limit to floor(insertion) at shallow insertion (None: the plain box).
     """
 
     def __init__(self, arm, dt: float | None = None, config: dict | None = None,
-                 rcm_limits: np.ndarray | None = None, **overrides):
+                 rcm_limits: np.ndarray | None = None, tilt_floor=None, **overrides):
         p = {**DEFAULTS, **(config or {}), **overrides}
         if dt is not None:
             p["dt"] = dt
@@ -123,6 +125,9 @@ class RcmIK:
         pin.framesForwardKinematics(self.model, self.data, self.q_home)
         self.rcm = RcmFrame(self.trocar, self.data.oMf[self.frame].rotation.copy())
         self.rcm_limits = None if rcm_limits is None else np.asarray(rcm_limits, float)
+        self.tilt_floor = tilt_floor
+        self._floor = (None if tilt_floor is None or rcm_limits is None else
+                       (tilt_floor.tilt_lo, tilt_floor.depth, tilt_floor.slope))
         m = p["position_margin"]
         self.q_lo, self.q_hi = arm.q_min + m, arm.q_max - m          # soft position box
         self.q_min, self.q_max = arm.q_min.copy(), arm.q_max.copy()  # hard (URDF)
@@ -197,7 +202,8 @@ class RcmIK:
 
     # ---------------------------------------------------------------- targets
     def target(self, r) -> tuple[np.ndarray, np.ndarray]:
-        """(R*, t*) for RCM coordinates r (4,), clamped to ``rcm_limits`` and always to
+        """(R*, t*) for RCM coordinates r (4,), clamped to ``rcm_limits`` (then tilt >=
+        floor(insertion) with the clamped insertion, when a ``tilt_floor`` is set) and always to
         ``min_insertion <= insertion <= shaft_length - shaft_reserve`` (m)."""
         R, t = self._target_floats(r)
         return np.array(R).reshape(3, 3), np.array(t)
@@ -212,6 +218,10 @@ class RcmIK:
             tilt = lo[1] if tilt < lo[1] else hi[1] if tilt > hi[1] else tilt
             ins = lo[2] if ins < lo[2] else hi[2] if ins > hi[2] else ins
             roll = lo[3] if roll < lo[3] else hi[3] if roll > hi[3] else roll
+            fl = self._floor
+            if fl is not None and ins < fl[1]:       # coupled tilt floor (footteleop/tilt_floor.py)
+                f = fl[0] + fl[2] * (fl[1] - ins)
+                tilt = f if tilt < f else tilt
         # physical bound, always: the shaft must stay in the trocar (at zero insertion the RCM
         # and tip rows coincide and the task is singular; beyond it the RCM is off the shaft)
         ins = self._ins_lo if ins < self._ins_lo else self._ins_hi if ins > self._ins_hi else ins

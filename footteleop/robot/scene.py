@@ -31,6 +31,7 @@ import pinocchio as pin
 from ..config import load_toml, require
 from ..errors import ConfigError, RobotError
 from ..paths import robot_file, robots_dir
+from ..tilt_floor import TiltFloor
 from .catalog import robot_spec
 from .home import solve_home
 
@@ -97,6 +98,8 @@ class Scene:
     trajectory: dict[str, Any]         # [trajectory] section, SI
     path: Path
     collision: dict[str, Any] = field(default_factory=dict)   # [collision] section, SI
+    # [rcm] tilt_floor_shallow / tilt_floor_depth: tilt >= floor(insertion) (footteleop/tilt_floor.py)
+    tilt_floor: TiltFloor | None = None
 
     def arm(self, name: str) -> Arm:
         for a in self.arms:
@@ -310,6 +313,30 @@ def _rcm_limits(raw: dict, where: str) -> np.ndarray:
     return lim
 
 
+def _tilt_floor(raw: dict, lim: np.ndarray, where: str) -> TiltFloor | None:
+    """[rcm] tilt_floor_shallow (deg, the tilt lower limit at insertion[0]) and tilt_floor_depth
+    (m, the insertion from which it is tilt[0] again): both or neither (None: the plain box)."""
+    r = raw.get("rcm", {})
+    keys = ("tilt_floor_shallow", "tilt_floor_depth")
+    given = [k for k in keys if k in r]
+    if not given:
+        return None
+    if len(given) == 1:
+        other = keys[1 - keys.index(given[0])]
+        raise ConfigError(f"{where} [rcm] {given[0]} = {r[given[0]]!r}: must be given together "
+                          f"with {other} (both or neither)")
+    shallow, depth = float(r["tilt_floor_shallow"]), float(r["tilt_floor_depth"])
+    t_lo, t_hi = np.degrees(lim[1])
+    i_lo, i_hi = lim[2]
+    if not t_lo <= shallow < t_hi:
+        raise ConfigError(f"{where} [rcm] tilt_floor_shallow = {shallow!r}: must be in "
+                          f"[{t_lo:g}, {t_hi:g}) deg (tilt[0] <= it < tilt[1])")
+    if not i_lo < depth <= i_hi:
+        raise ConfigError(f"{where} [rcm] tilt_floor_depth = {depth!r}: must be in "
+                          f"({i_lo:g}, {i_hi:g}] m (insertion[0] < it <= insertion[1])")
+    return TiltFloor.from_limits(lim[1, 0], i_lo, np.radians(shallow), depth)
+
+
 def _section_collision(raw: dict, where: str) -> dict[str, Any]:
     """[collision] (footteleop.ik.collision): distances in m, approach_speed in m/s."""
     c = raw.get("collision", {})
@@ -358,7 +385,9 @@ def load_scene(path: str | Path | None = None) -> Scene:
         "urdf": robot_file(p.get("urdf", "foot_pedal.urdf")) if p else robot_file("foot_pedal.urdf"),
         "base_xyz": pedal_xyz, "base_rpy": pedal_rpy, "base": placement(pedal_xyz, pedal_rpy),
     }
+    rcm = _rcm_limits(raw, where)
     return Scene(arms=arms, table=table, patient=patient, pedal=pedal,
-                 rcm_limits=_rcm_limits(raw, where), ik=ik,
+                 rcm_limits=rcm, ik=ik,
                  trajectory=_section_trajectory(raw, where), path=Path(path),
-                 collision=_section_collision(raw, where))
+                 collision=_section_collision(raw, where),
+                 tilt_floor=_tilt_floor(raw, rcm, where))

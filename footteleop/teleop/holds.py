@@ -146,7 +146,7 @@ class HoldStage:
             law = p.command.law
             # the re-latch at engage takes law.r as r0: where the arm stopped (a fault hold
             # resumes with its references kept, docs/teleop.md, so its law.r stays)
-            np.minimum(np.maximum(tr.position, law.lo), law.hi, out=law.r)
+            law.clip(tr.position, out=law.r)     # its box and coupled tilt floor
         self.last_frozen = frozen
         return True
 

@@ -137,14 +137,16 @@ class Pipeline:
         self.arm = self.scene.arm(self.pconfig.arm)
         lim = self.scene.rcm_limits
         ccfg = load_command_config(config) if command_config is None else command_config
-        ccfg = ccfg.with_limits(lim[:, 0], lim[:, 1])   # never command beyond the robot's [rcm]
+        floor = getattr(self.scene, "tilt_floor", None)  # [rcm] coupled tilt floor, or None
+        ccfg = ccfg.with_limits(lim[:, 0], lim[:, 1], floor)   # never command beyond the robot's [rcm]
         dcfg = self.device.config
         self.guard = SampleGuard(max(ccfg.force_min, -dcfg.force_tolerance),
                                  min(ccfg.force_max, dcfg.max_force))
         self.signal = SignalStage(self.pconfig.filter, sample_hz)
         self.mapping = MappingStage(model)
         self.modes = ModesStage(self.device)
-        self.ik = IKStage(RcmIK(self.arm, self.dt, config=self.scene.ik, rcm_limits=lim),
+        self.ik = IKStage(RcmIK(self.arm, self.dt, config=self.scene.ik, rcm_limits=lim,
+                                tilt_floor=floor),
                           self.arm.q_home)
         self.r_home = self.ik.ik.home_rcm()
         # collision avoidance: velocity-damper rows in the IK against the other arms (at home
@@ -314,10 +316,14 @@ class Pipeline:
             self.driving_cycles += 1
             if sat:
                 self.saturated_driving += 1
-            for x, (lo, hi) in zip(co.position.tolist(), self._law_lim):
-                if x <= lo or x >= hi:
-                    self.command_limit_cycles += 1
-                    break
+            pos = co.position.tolist()
+            if law.tilt_floor is not None and pos[1] <= law.tilt_lower(pos[2]):
+                self.command_limit_cycles += 1       # on the coupled tilt floor
+            else:
+                for x, (lo, hi) in zip(pos, self._law_lim):
+                    if x <= lo or x >= hi:
+                        self.command_limit_cycles += 1
+                        break
         if res.limited:
             self.ik_limited_cycles += 1
         if res.scale < 1.0:
