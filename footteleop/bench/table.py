@@ -221,7 +221,9 @@ def tracking_operator_lines(t: dict) -> list[str]:
         rr = t.get("rcm_reachability", {})
         out.append(f"  rcm_reachable_fraction: {100 * t['rcm_reachable_fraction']:.2f} % of {rr.get('n')} "
                    f"samples of the [rcm] box (RCM <= 0.5 mm, tip <= 1 mm, roll <= 2 deg, joints in "
-                   f"limits; figure {rr.get('figure', '-')})")
+                   f"limits; figure {rr.get('figure', '-')})"
+                   + (f"; {rr['projected']} samples below the coupled tilt floor projected onto it"
+                      if rr.get("projected") else ""))
     return out
 
 

@@ -107,7 +107,7 @@ class HybridLaw:
 
     def tilt_lower(self, insertion: float) -> float:
         """Tilt's lower limit (rad) at ``insertion`` (m): max(lo_tilt, F(insertion))."""
-        lo = float(self.lo[1])
+        lo = self._consts[1][4]                      # the float copy step_floats uses
         if self._floor is None:
             return lo
         t0, ic, s = self._floor
