@@ -4,7 +4,7 @@ Rows (each a Summary of perf_counter_ns samples):
 
 - ``ik_collision_us``: RcmIK.step with the foot arm's CollisionLimit (the other arms at home,
   the table, the patient), interleaved step by step with a plain RcmIK.step on the same targets
-  (``bench.latency.rcm_targets``), each in its own closed loop, so both see the same machine
+  (``bench.models.rcm_targets``), each in its own closed loop, so both see the same machine
   load; ``ik_plain_us`` is that plain step of the same run and ``ratio_p50`` the ratio of the two
   medians (the issue's goal: <= 2). On these targets no pair comes within the influence distance:
   the figure is the cost of the distances (temporal coherence: see footteleop.robot.collision).
@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from .inputs import DT
-from .models import BenchArm, bench_arm
+from .models import BenchArm, bench_arm, rcm_targets
 from .stats import summarize
 
 
@@ -32,7 +32,6 @@ def bench_ik_collision(n: int, arm: BenchArm | None = None) -> dict[str, dict]:
     from footteleop.ik import RcmIK
     from footteleop.ik.collision import collision_for
 
-    from .latency import rcm_targets
 
     arm = arm or bench_arm()
     plain = RcmIK(arm.arm, DT, config=arm.scene.ik)

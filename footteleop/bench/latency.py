@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from .hil import bench_udp
 from .inputs import DT, _keep_engaged, forces_at, make_pipeline
-from .models import BenchArm, bench_arm
+from .models import BenchArm, bench_arm, rcm_targets
 from ..input.pacing import RateLimiter
 from .stats import summarize
 from .step import SINE_HZ, STEP_AXES, bench_step_delay
@@ -91,24 +91,6 @@ def bench_floor(n: int, arm: BenchArm | None = None) -> dict:
 
 
 # --------------------------------------------------------------------------- IK vs Pink
-def rcm_targets(ik, n: int, dt: float = DT) -> list[pin.SE3]:
-    """Tool-tip SE(3) targets of a smooth RCM trajectory about the trocar (synthetic).
-
-    r(t) = r_home + (0.25 sin, 0.15 sin, 0.03 sin, 0.8 sin) of (0.5, 0.35, 0.4, 0.3) Hz
-    (rad, rad, m, rad): pan, tilt, insertion and roll all moving, as while suturing. Each target
-    is the full pose implied by r (``RcmIK.target``), so both solvers get the same frame task.
-    """
-    r0 = ik.home_rcm()
-    amp = np.array([0.25, 0.15, 0.03, 0.8])
-    freq = np.array([0.5, 0.35, 0.4, 0.3])
-    out = []
-    for k in range(n):
-        r = r0 + amp * np.sin(2 * np.pi * freq * k * dt)
-        R, t = ik.target(r)
-        out.append(pin.SE3(np.array(R), np.array(t)))
-    return out
-
-
 def bench_ik_pair(n: int, arm: BenchArm | None = None) -> dict[str, dict]:
     """``ik_us`` and ``peer_pink_us``: same arm, start q, SE(3) targets, dt and limits.
 
