@@ -66,7 +66,7 @@ SCENE = Table({
         "roll": Pair(Num(-360.0, 360.0, unit="deg")),
         # the coupled tilt floor (footteleop/tilt_floor.py); both or neither, and
         # tilt[0] <= tilt_floor_shallow < tilt[1], insertion[0] < tilt_floor_depth <= insertion[1]
-        # are checked by robot/scene.py _rcm_limits
+        # are checked by robot/scene.py _tilt_floor
         "tilt_floor_shallow": _num(-90.0, 90.0, unit="deg"),
         "tilt_floor_depth": _num(0.0, 2.0, unit=_M),
     }),

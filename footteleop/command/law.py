@@ -72,7 +72,8 @@ class HybridLaw:
         self.lo = np.asarray(lo, dtype=float)
         self.hi = np.asarray(hi, dtype=float)
         self.engage_ramp = float(engage_ramp)
-        # the coupled tilt floor (module docstring; footteleop.tilt_floor.TiltFloor or None)
+        # the coupled tilt floor (module docstring; footteleop.tilt_floor.TiltFloor or None);
+        # _floor: its constants for step_floats' inlined TiltFloor.at
         self.tilt_floor = tilt_floor
         self._floor = (None if tilt_floor is None else
                        (tilt_floor.tilt_lo, tilt_floor.depth, tilt_floor.slope))
@@ -103,15 +104,14 @@ class HybridLaw:
         a = cfg.arrays()
         return cls(a["source"], a["sign"], a["gain"], a["rate_gain"], a["rate_max"], a["lo"],
                    a["hi"], cfg.engage_ramp, cfg.limit_brake, r_init,
-                   getattr(cfg, "tilt_floor", None))
+                   cfg.tilt_floor)
 
     def tilt_lower(self, insertion: float) -> float:
         """Tilt's lower limit (rad) at ``insertion`` (m): max(lo_tilt, F(insertion))."""
         lo = self._consts[1][4]                      # the float copy step_floats uses
-        if self._floor is None:
+        if self.tilt_floor is None:
             return lo
-        t0, ic, s = self._floor
-        f = t0 + s * (ic - insertion) if insertion < ic else t0
+        f = self.tilt_floor.at(insertion)
         return f if f > lo else lo
 
     def clip(self, r, out=None) -> np.ndarray:

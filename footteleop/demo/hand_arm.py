@@ -31,7 +31,7 @@ class HandArm:
         self.name = arm.name
         self.dt = float(dt)
         self.ik = RcmIK(arm, self.dt, config=scene.ik, rcm_limits=scene.rcm_limits,
-                        tilt_floor=getattr(scene, "tilt_floor", None))
+                        tilt_floor=scene.tilt_floor)
         self.r_home = self.ik.home_rcm()
         self.smoother = smoother_from_config({**scene.trajectory, "dt": self.dt},
                                              position=self.r_home)

@@ -55,10 +55,10 @@ class Contact(NamedTuple):
 class ArmBodies:
     """One arm's capsules and their current world endpoints A, B (K, 3) and velocities.
 
-    Motion bounds (m, cumulative over updates): ``moved_caps`` (K,), capsule k's
+    Motion bounds (m, cumulative over updates): ``moved_caps`` (K floats), capsule k's
     M_k += max(|a_k' - a_k|, |b_k' - b_k|) (a rigid motion displaces the axis points affinely,
-    so none moves further than the farther end), as the list ``moved_l``; ``moved`` += the
-    largest of those (one bound for every capsule of the arm, as a PairSet's column).
+    so none moves further than the farther end); ``moved`` += the largest of those (one bound
+    for every capsule of the arm, as a PairSet's column).
     """
 
     def __init__(self, arm):
@@ -85,11 +85,10 @@ class ArmBodies:
         self.VA, self.VB = self._V[:K], self._V[K:]
         self.t: float | None = None
         self.moved = 0.0        # m: cumulative bound on how far any axis point has moved
-        self.moved_caps = np.zeros(K)     # m: the same per capsule
+        self.moved_caps = [0.0] * K      # m: the same per capsule
         self.update(arm.q_home)
         self.moved = 0.0
-        self.moved_caps[:] = 0.0
-        self.moved_l = self.moved_caps.tolist()
+        self.moved_caps = [0.0] * K
         self.VA[:] = 0.0
         self.VB[:] = 0.0
 
@@ -118,8 +117,7 @@ class ArmBodies:
         K = len(self.caps)
         e = np.sqrt((D * D).sum(axis=1))
         m = np.maximum(e[:K], e[K:])
-        self.moved_caps += m
-        self.moved_l = self.moved_caps.tolist()
+        self.moved_caps = [x + y for x, y in zip(self.moved_caps, m.tolist())]
         self.moved += float(m.max())
         self._P[:] = P
         self.t = t
@@ -230,7 +228,7 @@ class Clearance:
 
     def observe(self) -> None:
         for ps in self.sets:
-            ps.query(ps.endpoint_fn(), ps.me.moved_l, self.exact_below, moved_max=ps.me.moved)
+            ps.query(ps.endpoint_fn(), ps.me.moved_caps, self.exact_below, moved_max=ps.me.moved)
 
     def reset(self) -> None:
         for ps in self.sets:

@@ -137,7 +137,7 @@ class Pipeline:
         self.arm = self.scene.arm(self.pconfig.arm)
         lim = self.scene.rcm_limits
         ccfg = load_command_config(config) if command_config is None else command_config
-        floor = getattr(self.scene, "tilt_floor", None)  # [rcm] coupled tilt floor, or None
+        floor = self.scene.tilt_floor               # [rcm] coupled tilt floor, or None
         ccfg = ccfg.with_limits(lim[:, 0], lim[:, 1], floor)   # never command beyond the robot's [rcm]
         dcfg = self.device.config
         self.guard = SampleGuard(max(ccfg.force_min, -dcfg.force_tolerance),
