@@ -12,7 +12,9 @@ from footteleop.tilt_floor import TiltFloor
 
 DT = 1e-3
 CFG = load_command_config()
-# the shipped [rcm] box (deg, m) and floor: -12 deg at 20 mm rising to -20 deg at 40 mm
+# the shipped [rcm] box (deg, m) and a floor of the shipped form: -12 deg at 20 mm rising to -20
+# deg at 40 mm (the shipped floor reaches -20 at 70 mm, robots/scene.toml; the law's mechanics
+# tested here do not depend on the depth, and the round numbers keep the expected values plain)
 BOX_LO = np.array([math.radians(-60), math.radians(-20), 0.02, math.radians(-90)])
 BOX_HI = np.array([math.radians(60), math.radians(25), 0.20, math.radians(90)])
 FLOOR = TiltFloor.from_limits(BOX_LO[1], BOX_LO[2], math.radians(-12.0), 0.04)

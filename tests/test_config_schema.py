@@ -44,9 +44,9 @@ FINDINGS = [
      "[rcm] tilt_floor_shallow = -30.0: must be in [-20, 25) deg"),
     ("scene.toml", r"^tilt_floor_shallow = -12\.0", "tilt_floor_shallow = nan",
      "[rcm] tilt_floor_shallow = nan"),
-    ("scene.toml", r"^tilt_floor_depth = 0\.04", "tilt_floor_depth = 0.01",
+    ("scene.toml", r"^tilt_floor_depth = 0\.07", "tilt_floor_depth = 0.01",
      "[rcm] tilt_floor_depth = 0.01: must be in (0.02, 0.2] m"),
-    ("scene.toml", r"^tilt_floor_depth = 0\.04", "tilt_floor_dept = 0.04",
+    ("scene.toml", r"^tilt_floor_depth = 0\.07", "tilt_floor_dept = 0.07",
      "unknown key 'tilt_floor_dept' (did you mean 'tilt_floor_depth'?)"),
     ("teleop.toml", r"^rate_Hz = 1000\.0", "rate_Hz = 1e12", "[pipeline] rate_Hz = 1000000000000.0"),
     ("scene.toml", r"^shaft_length = 0\.35 ", "shaft_lenght = 0.35 ",
@@ -214,7 +214,7 @@ def test_tilt_floor_keys_go_together_and_absent_keys_are_the_plain_box(tmp_path,
     d = _robots(tmp_path)
     monkeypatch.setenv("FOOTTELEOP_ROBOTS", str(d))
     assert load_scene().tilt_floor is not None            # shipped: the floor is on
-    _edit(d / "scene.toml", r"^tilt_floor_depth = 0\.04", "")
+    _edit(d / "scene.toml", r"^tilt_floor_depth = 0\.07", "")
     with pytest.raises(ConfigError) as ei:
         load_scene()
     msg = str(ei.value)

@@ -51,11 +51,11 @@ def test_sampler_counts_corners_and_the_shipped_box_is_reachable(ik):
     assert R.shape == (56, 4)
     assert np.all(R >= ik.rcm_limits[:, 0]) and np.all(R <= ik.rcm_limits[:, 1])
     res = reach.reachable_fraction(ik, n=40)
-    # pinned (issue 11, 21 Dec evening): with the coupled tilt floor of the shipped [rcm]
-    # (-12 deg at 20 mm rising to -20 at 40 mm) every corner and sample is reachable; the
-    # shallow corners (tilt -20, insertion 20 mm: 4 of the 16) are projected onto the floor.
-    # Measured over 2016 samples: 100 % (bench accuracy; the plain box: 99.55 %, the four
-    # corners at pan +-60, roll +-90 among its 9 misses)
+    # pinned (issue 11): with the coupled tilt floor of the shipped [rcm] (-12 deg at 20 mm
+    # rising to -20 at 70 mm) every corner and sample is reachable; the shallow corners (tilt
+    # -20, insertion 20 mm: 4 of the 16) are projected onto the floor. Measured (21 Dec, night): 99.995 %
+    # of 20,160 samples (seeds 1-10; bench accuracy reports seeds 11-15); the plain box 99.55 %
+    # of 2016, the four corners at pan +-60, roll +-90 among its 9 misses
     assert res["n"] == 56 and res["projected"] >= 4 and res["fraction"] == 1.0, res["misses"]
     # without the floor the four shallowest, nearest-vertical corners at full pan and roll are
     # out of reach again (the test fails if the floor stops being what makes them reachable)
@@ -82,12 +82,13 @@ def test_the_floor_projection_and_the_ik_target_clamp_agree(ik):
     assert fl is not None
     r_below = np.array([math.radians(50), math.radians(-19), 0.025, math.radians(30)])
     P, below = fl.project(r_below[None])
-    assert below[0] and P[0, 1] == pytest.approx(math.radians(-14.0)) and \
+    # shipped floor at 25 mm: -20 + 0.16 deg/mm x (70 - 25) mm = -12.8 deg
+    assert below[0] and P[0, 1] == pytest.approx(math.radians(-12.8)) and \
         np.array_equal(P[0, [0, 2, 3]], r_below[[0, 2, 3]])
     for a, b in zip(ik.target(r_below), ik.target(P[0])):
         assert np.allclose(a, b, rtol=0, atol=1e-15)
-    r_above = np.array([math.radians(50), math.radians(-13), 0.025, math.radians(30)])
+    r_above = np.array([math.radians(50), math.radians(-12), 0.025, math.radians(30)])
     assert not fl.project(r_above[None])[1][0]
     R0, t0 = ik.target(r_above)
     R1, t1 = ik.target(r_below)
-    assert not np.allclose(t0, t1)        # the clamp lifted r_below to -14, not to -13
+    assert not np.allclose(t0, t1)        # the clamp lifted r_below to -12.8, not to -12

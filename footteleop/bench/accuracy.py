@@ -34,7 +34,11 @@ from .stats import summarize
 
 QUICK_REPLAY_S = 20.0
 REACH_EVERY = 20            # cycles: one static reachability check per this many large-error cycles
-REACH_SAMPLES = 2000        # points of the [rcm] box (quick: 200)
+REACH_SAMPLES = 2000        # points of the [rcm] box per sample set (quick: 200, one set)
+# The sample sets (reach.sample_box seeds) reported. They are not the ones the shipped [rcm]
+# box and tilt floor were chosen or judged on (a dense map of the corner, seeds 99 and 101;
+# judged on seeds 1-10; the earlier floor was tuned on seed 0: docs/teleop-ik.md).
+REACH_SEEDS = (11, 12, 13, 14, 15)
 
 
 def _cohort(quick: bool):
@@ -126,7 +130,11 @@ def rcm_reachability(quick: bool, figure: bool = True) -> dict:
     arm = scene.arm("foot")
     ik = RcmIK(arm, config=scene.ik, rcm_limits=scene.rcm_limits,
                tilt_floor=scene.tilt_floor)
-    out = reach.reachable_fraction(ik, n=200 if quick else REACH_SAMPLES)
+    seeds = REACH_SEEDS[:1] if quick else REACH_SEEDS
+    parts = [reach.reachable_fraction(ik, n=200 if quick else REACH_SAMPLES, seed=s)
+             for s in seeds]
+    out = reach.merge(parts)
+    out["seeds"] = list(seeds)
     if figure and not quick:
         from pathlib import Path
 

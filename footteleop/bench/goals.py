@@ -56,5 +56,39 @@ def latency_goals(rows: dict) -> list[dict]:
     ]
 
 
+def accuracy_goals(t: dict) -> list[dict]:
+    """The tracking goals of issue 11 over the replays of ``bench accuracy`` (its ``tracking``
+    dict; the collision course's and the IK's are judged in bench collision / latency)."""
+    le = lambda v, lim: v <= lim  # noqa: E731
+    ge = lambda v, lim: v >= lim  # noqa: E731
+    reach = (t.get("reachable") or {}).get("command_tracking_error_smoothed_mm") or {}
+    clear = t.get("min_clearance_mm") or {}
+    c = [_num(clear.get(k)) for k in ("arm_arm", "arm_environment")]
+    goals = [
+        (_goal("command_p99", "tip vs the smoothed command p99 <= 1 mm (reachable driving cycles)",
+               _num(reach.get("p99")), 1.0, le), "mm"),
+        (_goal("command_max", "... max <= 2 mm", _num(reach.get("max")), 2.0, le), "mm"),
+        (_goal("saturated", "saturated_fraction <= 1 %", _num(t.get("saturated_fraction")),
+               0.01, le), "%"),
+        (_goal("mapping_shifts", "mapping_shifts = 0", _num(t.get("mapping_shifts")), 0, le), ""),
+        (_goal("roll_p99", "roll error p99 <= 2 deg",
+               _num((t.get("roll_error_deg") or {}).get("p99")), 2.0, le), "deg"),
+        (_goal("rcm_max", "RCM max <= 0.5 mm", _num((t.get("rcm_error_mm") or {}).get("max")),
+               0.5, le), "mm"),
+        (_goal("limit_violations", "0 joint and velocity limit violations",
+               None if t.get("joint_limit_violations") is None else
+               t["joint_limit_violations"] + t.get("velocity_limit_violations", 0), 0, le), ""),
+        (_goal("clearance", "min clearance >= 5 mm in every replay",
+               None if None in c else min(c), 5.0, ge), "mm"),
+        (_goal("box_reachable", "[rcm] box reachable >= 99.9 % (sampled)",
+               _num(t.get("rcm_reachable_fraction")), 0.999, ge), "%"),
+    ]
+    for g, unit in goals:     # the value as a reader wants it (fractions in %)
+        v = g["value"]
+        g["shown"] = "-" if v is None else (f"{100 * v:.3f} %" if unit == "%" else
+                                            f"{v:.3g} {unit}".strip())
+    return [g for g, _ in goals]
+
+
 def _num(v):
     return v if isinstance(v, (int, float)) and v == v else None

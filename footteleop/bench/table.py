@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from .goals import accuracy_goals
+
 
 def fmt(v, digits: int = 1) -> str:
     if v is None:
@@ -219,11 +221,16 @@ def tracking_operator_lines(t: dict) -> list[str]:
                 for k, v in m.items())]
     if "rcm_reachable_fraction" in t:
         rr = t.get("rcm_reachability", {})
-        out.append(f"  rcm_reachable_fraction: {100 * t['rcm_reachable_fraction']:.2f} % of {rr.get('n')} "
-                   f"samples of the [rcm] box (RCM <= 0.5 mm, tip <= 1 mm, roll <= 2 deg, joints in "
+        seeds = rr.get("seeds")
+        out.append(f"  rcm_reachable_fraction: {100 * t['rcm_reachable_fraction']:.3f} % of {rr.get('n')} "
+                   + (f"samples (seeds {', '.join(map(str, seeds))}) " if seeds else "samples ")
+                   + f"of the [rcm] box (RCM <= 0.5 mm, tip <= 1 mm, roll <= 2 deg, joints in "
                    f"limits; figure {rr.get('figure', '-')})"
                    + (f"; {rr['projected']} samples below the coupled tilt floor projected onto it"
                       if rr.get("projected") else ""))
+    out.append("  goals (issue 11):")
+    for g in accuracy_goals(t):
+        out.append(f"    {verdict(g['met']):8s} {g['text']}: {g['shown']}")
     return out
 
 
@@ -362,13 +369,19 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
             out.append(f"| saturated cycles (of driving) / mapping shifts | {100 * t['saturated_fraction']:.3f} % "
                        f"| {t['mapping_shifts']} | |")
             if "rcm_reachable_fraction" in t:
-                out.append(f"| [rcm] box reachable (sampled) | {100 * t['rcm_reachable_fraction']:.2f} % | | |")
+                out.append(f"| [rcm] box reachable (sampled) | {100 * t['rcm_reachable_fraction']:.3f} % | | |")
         c = t.get("min_clearance_mm")
         if c:      # footteleop.ik.collision; the hand arms stand at home in these replays
             out.append(f"| min clearance arm - arm, hand arms at home (smallest; pair) | "
                        f"{_mm(c.get('arm_arm'))} | | {c.get('arm_arm_pair')} |")
             out.append(f"| min clearance arm - table / patient (smallest; pair) | "
                        f"{_mm(c.get('arm_environment'))} | | {c.get('arm_environment_pair')} |")
+        if "command_tracking_error_mm" in t:
+            ag = accuracy_goals(t)
+            out += ["", f"Tracking goals (issue 11, over the replays): "
+                    f"{sum(1 for g in ag if g['met'])} of {len(ag)} met"
+                    + "".join(f"; {verdict(g['met'])}: {g['text']} ({g['shown']})" for g in ag)
+                    + "."]
     gs = lat["goals"]
     met = [g for g in gs if g["met"]]
     missed = [g for g in gs if g["met"] is False]

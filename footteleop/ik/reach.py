@@ -22,7 +22,8 @@ bounds the reachable fraction from below.
 
 ``sample_box(limits, n)``: n points of the [rcm] box, uniformly at random (fixed seed) plus its
 16 corners; ``reachable_fraction(ik, limits, n)`` runs the check over them (``bench accuracy``
-prints it as ``rcm_reachable_fraction``; ``figure`` plots where the misses are). With the
+prints it as ``rcm_reachable_fraction``, over several sample sets joined by ``merge``;
+``figure`` plots where the misses are). With the
 scene's coupled tilt floor (footteleop/tilt_floor.py; ``ik.tilt_floor``) the samples below it
 are projected onto it first, tilt <- floor(insertion): the box the command law can output is
 the one sampled, each sample still counting once.
@@ -155,6 +156,21 @@ def reachable_fraction(ik, limits=None, n: int = 2000, seed: int = 0, tilt_floor
             "miss_roll_error_deg": [math.degrees(m[1].roll_error) for m in misses],
             "tolerances": {"rcm_mm": RCM_TOL * 1e3, "tip_mm": TIP_TOL * 1e3,
                            "roll_deg": math.degrees(ROLL_TOL)}}
+
+
+def merge(parts: list) -> dict:
+    """One :func:`reachable_fraction` result from several (independent sample sets of the same
+    box and floor): counts and misses summed, ``fraction`` = reached / sampled over all of them,
+    ``fractions`` each set's own."""
+    n = sum(p["n"] for p in parts)
+    miss = sum(len(p["misses"]) for p in parts)
+    out = dict(parts[0])
+    out.update(fraction=float(1.0 - miss / n) if n else 0.0, n=int(n),
+               projected=int(sum(p["projected"] for p in parts)),
+               fractions=[p["fraction"] for p in parts])
+    for k in ("misses", "miss_tip_error_mm", "miss_roll_error_deg"):
+        out[k] = [x for p in parts for x in p[k]]
+    return out
 
 
 def figure(result: dict, path) -> None:
