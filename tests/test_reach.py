@@ -92,3 +92,19 @@ def test_the_floor_projection_and_the_ik_target_clamp_agree(ik):
     R0, t0 = ik.target(r_above)
     R1, t1 = ik.target(r_below)
     assert not np.allclose(t0, t1)        # the clamp lifted r_below to -12.8, not to -12
+
+
+def test_reach_study_screen_counts_misses_the_floor_leaves():
+    """bench/reach_study.py's screen: a miss above a candidate floor survives it, one below is cut
+    away; a deeper floor leaves no more misses and removes more of the box."""
+    from footteleop.bench.reach_study import screen
+
+    d = math.radians
+    misses = np.array([[d(58), d(-15.0), 0.035, 0.0],
+                       [d(58), d(-19.5), 0.060, 0.0]])    # above any floor shallower than 60 mm
+    rows = {(r["shallow_deg"], r["depth_m"]): r for r in screen(misses)}
+    a, b = rows[(-12.0, 0.05)], rows[(-12.0, 0.075)]
+    # -12 / 50 mm at 35 mm: -20 + 8/30 x 15 = -16 < -15 (kept); at 60 mm: -20 < -19.5 (kept)
+    assert a["above"] == 2
+    # -12 / 75 mm at 35 mm: -20 + 8/55 x 40 = -14.2 > -15 (cut); at 60 mm: -17.8 > -19.5 (cut)
+    assert b["above"] == 0 and b["removed"] > a["removed"]
