@@ -205,7 +205,7 @@ def subject_tracking(f, quick: bool = False) -> dict:
 def combine_tracking(parts: list, quick: bool = False, reach_box: dict | None = None) -> dict:
     """:func:`tracking`'s result from :func:`subject_tracking` outputs (``reach_box``: a
     :func:`rcm_reachability` result, default computed here)."""
-    from footteleop.teleop.pipeline import TRACKING_DEFINITION, tracking_summary
+    from footteleop.teleop.results import TRACKING_DEFINITION, tracking_summary
 
     cat = lambda k: np.concatenate([p["arrays"][k] for p in parts])   # noqa: E731
     per = {p["subject"]: p["per"] for p in parts}

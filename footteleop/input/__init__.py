@@ -9,7 +9,8 @@ format=ascii|binary``, ``udp://HOST:PORT``, ``lsl://NAME``.
 """
 
 from .base import N_CHANNELS, InputSource, InputStats, Sample, SequenceTracker
-from .uri import open_input, parse_uri
+from .resolve import open_input
+from .uri import parse_uri
 from .watchdog import Watchdog
 from .wire import (AsciiParser, BinaryParser, crc32, decode_datagram, encode_ascii,
                    encode_binary, encode_datagram)

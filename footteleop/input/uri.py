@@ -1,4 +1,7 @@
-"""URI -> source: :func:`open_input` is the one entry point for every live input.
+"""Input URIs: parsing and option checks (``parse_uri``, ``opt_num``, ``udp_address`` ...).
+
+:func:`footteleop.input.open_input` (input/resolve.py) is the one entry point for every live
+input; this module only reads URIs, so the openers (input/openers.py) can use it.
 
 Schemes come from the ``footteleop.inputs`` entry points (footteleop.registry): the built-ins
 (``replay:``, ``sim:``, ``serial://``, ``udp://``, ``lsl://``, footteleop.input.openers) and any
@@ -12,23 +15,18 @@ from __future__ import annotations
 from urllib.parse import parse_qsl, unquote, urlsplit
 
 from ..errors import InputError
-from .base import InputSource
 
 #: the built-in schemes (plugins add more: :func:`schemes`)
 SCHEMES = ("replay", "sim", "serial", "udp", "lsl")
 EXAMPLES = ("replay:PATH, sim:, serial:///dev/ttyUSB0, udp://127.0.0.1:9870, lsl://NAME")
 
 
-def _plugins():
-    from ..registry import INPUTS, plugins
-    from .openers import BUILTIN
-
-    return plugins(INPUTS, BUILTIN)
-
-
 def schemes() -> list[str]:
-    """Every scheme open_input knows: the built-ins and the installed plugins'."""
-    return list(_plugins())
+    """Every scheme open_input knows: the built-ins and the installed plugins' (by name only:
+    the openers are looked up by footteleop.input.resolve, which imports this module)."""
+    from ..registry import INPUTS, plugins
+
+    return list(dict.fromkeys([*SCHEMES, *plugins(INPUTS)]))
 
 
 def parse_uri(uri: str) -> tuple[str, str, str, dict[str, str]]:
@@ -111,30 +109,3 @@ def udp_address(uri: str) -> tuple[str, int]:
     if not u.hostname:
         raise InputError(f"{uri!r}: no host; {hint}")
     return u.hostname, port
-
-
-def open_input(uri: str, **opts) -> InputSource:
-    """The source for ``uri`` (not yet connected: use ``with open_input(uri) as src``).
-
-    Keyword options override the URI's query options (e.g. ``rate=``, ``baud=``, ``format=``).
-    The scheme's registered opener (a class or a factory, footteleop.registry) is called as
-    ``opener.from_uri(uri, **options)`` when it has ``from_uri``, else ``opener(uri, **options)``.
-    """
-    scheme, _, _, q = parse_uri(uri)
-    q.update(opts)
-    plugin = _plugins()[scheme]
-    opener = plugin.load()
-    make = getattr(opener, "from_uri", opener)
-    try:
-        src = make(uri, **q)
-    except InputError:
-        raise
-    except TypeError as exc:
-        raise InputError(f"{uri!r}: bad option for {scheme}: ({exc}); see the scheme's docs"
-                         + ("" if plugin.dist == "footteleop" else f" ({plugin.dist})")) from None
-    except ValueError as exc:
-        raise InputError(f"{uri!r}: bad option ({exc})") from None
-    if not isinstance(src, InputSource):
-        raise InputError(f"{uri!r}: the {scheme!r} plugin of {plugin.dist} ({plugin.value}) "
-                         f"returned {type(src).__name__}, not an InputSource")
-    return src

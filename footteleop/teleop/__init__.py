@@ -4,7 +4,8 @@
 control cycle, ``Pipeline.run`` replays a recording at the control rate. See docs/teleop.md.
 """
 
-from .pipeline import CycleOutput, Pipeline, PipelineConfig, RunResult
+from .pipeline import Pipeline, PipelineConfig
+from .results import CycleOutput, RunResult
 from .stages import IKStage, MappingStage, ModesStage, SignalStage, TrajectoryStage
 
 __all__ = ["CycleOutput", "IKStage", "MappingStage", "ModesStage", "Pipeline", "PipelineConfig",
