@@ -385,7 +385,7 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
     gs = lat["goals"]
     met = [g for g in gs if g["met"]]
     missed = [g for g in gs if g["met"] is False]
-    out += ["", f"Goals: {len(met)} of {len(gs)} met"
+    out += ["", f"Latency goals (issues 7 and 12): {len(met)} of {len(gs)} met"
             + (" (" + "; ".join(f"{g['text']}: {fmt(g['value'], 1)}" for g in met) + ")" if met else "")
             + (". Not met: " + "; ".join(f"{g['text']}: {fmt(g['value'], 1)} against {fmt(g['limit'], 1)}"
                                           for g in missed) if missed else "") + "."]
