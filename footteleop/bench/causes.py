@@ -13,11 +13,15 @@ that shaped the step:
 * ``velocity_roll``: the roll share was cut to fit the velocity limits;
 * ``singularity``: the manipulability slow-down acted (scale < 1);
 * ``collision``: the collision rows changed the step (footteleop.ik.collision);
+* ``target_clamp``: the reference r_k lies outside the [rcm] box or under its coupled tilt
+  floor, so the IK's target clamp moved it (``target_outside``): the arm follows the clamped
+  pose, and the saturation sees a lag against r_k. Ruckig smooths each coordinate alone, so a
+  command riding the coupled floor while the insertion moves can leave a smoothed pair under it;
 * ``none``: no limit acted this cycle (the lag is the damped solve's: e.g. roll only through the
   elbow swivel, ``roll_available`` small).
 
 ``primary`` gives each cycle one label, in the order collision, position limit (the
-lowest-numbered held joint), singularity, velocity_task, velocity_roll, none. Beside them,
+lowest-numbered held joint), target_clamp, singularity, velocity_task, velocity_roll, none. Beside them,
 ``command_unreachable``: the fraction of checked saturated cycles whose *operator's* smoothed
 command r*_s (the unclamped shadow) has no configuration at all (footteleop.ik.reach, static
 check seeded with the arm's q and q_home; every ``reach_every``-th saturated cycle): there only
@@ -37,7 +41,7 @@ import math
 import numpy as np
 
 MECHANISMS = ("position_limit", "velocity_task", "velocity_roll", "singularity", "collision",
-              "none")
+              "target_clamp", "none")
 JOINT_GAP = 50          # cycles: saturated stretches closer than this form one episode
 REACH_EVERY = 25        # saturated cycles per static reachability check of the command
 
@@ -51,6 +55,18 @@ def _ik_like(pipe):
                tilt_floor=pipe.scene.tilt_floor)
     ik.limit, _ = collision_for(pipe.scene, pipe.arm, pipe.dt)
     return ik
+
+
+def target_outside(ik, r) -> bool:
+    """True when the IK's target clamp (RcmIK._target_floats) moves r (4,): outside the [rcm]
+    box, or tilt under the coupled floor at r's (clipped) insertion."""
+    if ik.rcm_limits is None:
+        return False
+    lo, hi = ik.rcm_limits[:, 0], ik.rcm_limits[:, 1]
+    if np.any(r < lo) or np.any(r > hi):
+        return True
+    fl = getattr(ik, "tilt_floor", None)
+    return fl is not None and float(r[1]) < fl.at(float(r[2]))
 
 
 def _episodes(idx: np.ndarray) -> list[tuple[int, int]]:
@@ -98,12 +114,15 @@ def saturation_causes(pipe, res, reach_every: int = REACH_EVERY, episodes: int =
         flags["velocity_roll"][i] = why["roll_velocity_share"] < 1.0
         flags["singularity"][i] = why["scale"] < 1.0
         flags["collision"][i] = why["collision"]
+        flags["target_clamp"][i] = clamp = target_outside(ik, res.r[k])
         roll_av[i] = why["roll_available"]
         near[i] = (q_in < ik.q_min + margin) | (q_in > ik.q_max - margin)
         if why["collision"]:
             label = "collision"
         elif why["fixed"].any():
             label = f"position_limit_q{int(np.argmax(why['fixed'])) + 1}"
+        elif clamp:
+            label = "target_clamp"
         elif why["scale"] < 1.0:
             label = "singularity"
         elif why["task_velocity_scale"] < 1.0:
@@ -153,12 +172,12 @@ def saturation_causes(pipe, res, reach_every: int = REACH_EVERY, episodes: int =
 def table_lines(per: dict) -> list[str]:
     """Markdown rows: subject, saturated fraction, mechanism fractions, joints, unreachable."""
     head = ("| subject | saturated | position limit (joints) | velocity tip / roll | singularity "
-            "| collision | none | command unreachable |")
-    lines = [head, "|---|---|---|---|---|---|---|---|"]
+            "| collision | target clamp | none | command unreachable |")
+    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
     for subj, c in per.items():
         if not c.get("saturated_cycles"):
             lines.append(f"| {subj} | {100 * c.get('saturated_fraction', 0.0):.2f} % | - | - | - "
-                         f"| - | - | - |")
+                         f"| - | - | - | - |")
             continue
         m = c["mechanisms"]
         joints = ", ".join(f"{k} {100 * v:.0f}" for k, v in c["position_limit_by_joint"].items())
@@ -167,7 +186,7 @@ def table_lines(per: dict) -> list[str]:
             f"| {subj} | {100 * c['saturated_fraction']:.2f} % | {100 * m['position_limit']:.0f} %"
             f" ({joints or '-'}) | {100 * m['velocity_task']:.0f} / {100 * m['velocity_roll']:.0f}"
             f" % | {100 * m['singularity']:.0f} % | {100 * m['collision']:.0f} % | "
-            f"{100 * m['none']:.0f} % | {'-' if un is None else f'{100 * un:.0f} %'} |")
+            f"{100 * m.get('target_clamp', 0.0):.0f} % | {100 * m['none']:.0f} % | {'-' if un is None else f'{100 * un:.0f} %'} |")
     return lines
 
 
