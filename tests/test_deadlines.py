@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from footteleop.teleop.deadlines import CycleTrace
-from footteleop.teleop.realtime import IdleGC, enter_realtime, leave_realtime
+from footteleop.teleop.realtime import IdleGC, enter_realtime, freeze_setup, leave_realtime
 
 MS = 1_000_000  # ns
 
@@ -66,6 +66,23 @@ def test_enter_realtime_never_fails_and_leave_restores_gc():
     finally:
         leave_realtime(rep)
     assert gc.isenabled() == was and gc.get_freeze_count() == 0
+
+
+def test_freeze_setup_takes_the_setup_out_of_full_collections():
+    """After freeze_setup a full collection no longer walks what existed before it (the objects
+    of the oldest generation move to the permanent one), and automatic collection stays on."""
+    keep = [[i] for i in range(50_000)]                # a setup's worth of tracked objects
+    gc.collect()
+    before = len(gc.get_objects(generation=2))
+    assert before > 50_000
+    try:
+        rep = freeze_setup()
+        assert rep.startswith("setup frozen (") and "automatic collection on" in rep
+        assert gc.isenabled() and gc.get_freeze_count() > 50_000
+        assert len(gc.get_objects(generation=2)) < 0.05 * before
+    finally:
+        gc.unfreeze()
+    assert gc.get_freeze_count() == 0 and len(keep) == 50_000
 
 
 def test_idle_gc_collects_only_with_garbage_and_slack():

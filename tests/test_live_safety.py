@@ -73,6 +73,11 @@ def test_refused_samples_are_reported_as_input_loss_not_engaged(parts):
     refused = [a for a in alerts if a.startswith("engage refused: input_loss (no valid sample for")]
     assert 1 <= len(refused) <= 3
     assert rep["loop"]["engages"] >= 2                      # back once valid samples returned
+    # not realtime: the setup was frozen out of the collector for the run, and thawed after it
+    import gc
+
+    assert rep["realtime"] is None and rep["gc"].startswith("setup frozen (")
+    assert gc.get_freeze_count() == 0
     assert rep["pipeline"]["faults"]["range"] > 100
 
 

@@ -148,6 +148,8 @@ class LiveLoop:
         self.trace = CycleTrace(self.period, ("pipeline", "command"))
         self._idle = IdleGC()
         self.realtime_granted = None
+        #: what the non-realtime loop did with the garbage collector (realtime.freeze_setup)
+        self.gc_state: str | None = None
         self.viewer_notices: list[str] = []
         if self.config.tare:
             self.request_tare()
@@ -183,6 +185,10 @@ class LiveLoop:
 
             rt = enter_realtime()
             self.realtime_granted = {k: v for k, v in rt.items() if not k.startswith("_")}
+        else:       # no full collection through the setup's objects inside a cycle (realtime.py)
+            from .realtime import freeze_setup
+
+            self.gc_state = freeze_setup()
         try:
             while not self._stop.is_set():
                 now = time.perf_counter()
@@ -229,6 +235,10 @@ class LiveLoop:
                 from .realtime import leave_realtime
 
                 leave_realtime(rt)
+            else:
+                import gc
+
+                gc.unfreeze()
         return self.report()
 
     def _read(self, src, until: float, now: float):
@@ -480,6 +490,7 @@ class LiveLoop:
             "pipeline": pr,
             "deadlines": self.trace.report(),
             "realtime": self.realtime_granted,
+            "gc": (self.realtime_granted or {}).get("gc", self.gc_state),
             "min_clearance_mm": pr.get("min_clearance_mm"),   # also top level (issue 11)
             "viewer": (self._viewer_status() if self.viewer is not None or self.viewer_notices
                        else None),

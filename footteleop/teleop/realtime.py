@@ -14,6 +14,15 @@
 
 Each step is best effort: where the OS refuses (no CAP_SYS_NICE, no such call), the report says
 so and the loop runs anyway. :func:`leave_realtime` undoes it all.
+
+:func:`freeze_setup` is the part every loop gets, realtime or not: ``gc.freeze()`` with
+automatic collection left on. Why: a full (generation-2) collection walks every tracked object;
+after setup that is ~10^6 of them (models, meshes, fitted mappings), a pause of 0.1-0.8 s on a
+slow VM (measured in a test session's heap, 21 Dec), during which no joint command goes out.
+Frozen objects are not walked, so a full collection only walks what the loop allocated since it
+started (2 million small lists: 148 ms before the freeze, 2 us after; the freeze itself 3 us).
+No collection first: that would itself be the pause, with the input already streaming; the
+setup's few garbage objects stay frozen until ``gc.unfreeze()``.
 """
 
 from __future__ import annotations
@@ -59,6 +68,14 @@ def enter_realtime(cpu: int | None = None, priority: int = 50, fifo: bool = True
         rep["scheduler"] = "SCHED_OTHER (not asked)"
     rep["_restore"] = restore
     return rep
+
+
+def freeze_setup() -> str:
+    """Freeze everything allocated so far out of the collector's reach (a list splice, no pause;
+    automatic collection stays on); undo with ``gc.unfreeze()``. Returns what was done."""
+    gc.freeze()
+    return (f"setup frozen ({gc.get_freeze_count():,} objects), automatic collection on"
+            + ("" if gc.isenabled() else " (disabled by the caller)"))
 
 
 def leave_realtime(rep: dict) -> None:
