@@ -131,6 +131,12 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
         assert rows[name]["median"] <= rows[name]["p999"] <= rows[name]["max"], name
     # the full cycle contains the floor's work, and the scene contains the foot cycle's
     assert rows["cycle_unpaced_us"]["median"] > rows["floor_us"]["median"]
+    # each wall-clock row carries the floor measured right before it, and its ratio to it
+    for name in ("cycle_us", "cycle_unpaced_us", "scene_cycle_us", "viewer_scene_cycle_us", "hil_udp_us"):
+        r = rows[name]
+        assert r["floor_beside_us"] > 0 and r["floors"] == pytest.approx(r["median"] / r["floor_beside_us"])
+    assert rows["scene_cycle_us"]["floors"] > rows["cycle_unpaced_us"]["floors"]   # three arms
+    assert "floors (floor beside it" in out
     assert rows["cycle_us"]["driving_fraction"] > 0.5       # the arm was actually driven
     hil = rows["hil_udp_us"]
     assert hil["received"] >= hil["n"] + hil["superseded"]        # newest wins, the rest counted

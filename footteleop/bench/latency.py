@@ -275,6 +275,31 @@ def _row(fn, *args) -> dict:
                 "where": traceback.format_exc(limit=-2).strip().splitlines()[-3:]}
 
 
+#: samples of the floor measured right before each wall-clock row (~40-80 ms)
+FLOOR_BESIDE_N = 3000
+
+
+def _beside(row: dict, floor_us: float | None) -> dict:
+    """``floor_beside_us`` (the floor's median measured just before the row) and ``floors``
+    (the row's median over it): this VM's speed drifts by 1.5x within minutes (floor 12.5 ->
+    19.2 us, 21 Dec), so two rows minutes apart compare only through their own floors."""
+    if floor_us and isinstance(row, dict) and isinstance(row.get("median"), (int, float)):
+        row["floor_beside_us"] = floor_us
+        row["floors"] = row["median"] / floor_us
+    return row
+
+
+def _floor_now() -> float | None:
+    r = _row(bench_floor, FLOOR_BESIDE_N)
+    return r.get("median")
+
+
+def _timed_row(fn, *args) -> dict:
+    """A wall-clock row with the floor measured right before it (:func:`_beside`)."""
+    f = _floor_now()
+    return _beside(_row(fn, *args), f)
+
+
 def run_latency(quick: bool = False, progress=None) -> dict:
     """All latency rows, one run. ``progress(name)`` is called before each row (for the CLI)."""
     say = progress or (lambda name: None)
@@ -282,17 +307,17 @@ def run_latency(quick: bool = False, progress=None) -> dict:
     say("floor_us")
     rows["floor_us"] = _row(bench_floor, n_of("floor", quick))
     say("cycle_us (1 kHz paced, realtime)")
-    rows["cycle_us"] = _row(bench_cycle, n_of("cycle", quick), True, 500, 5e-4, True)
+    rows["cycle_us"] = _timed_row(bench_cycle, n_of("cycle", quick), True, 500, 5e-4, True)
     say("cycle_no_rt_us (1 kHz paced, no realtime setup)")
-    rows["cycle_no_rt_us"] = _row(bench_cycle, n_of("cycle", quick), True)
+    rows["cycle_no_rt_us"] = _timed_row(bench_cycle, n_of("cycle", quick), True)
     say("cycle_spin_us (1 kHz paced, busy-waiting)")
-    rows["cycle_spin_us"] = _row(bench_cycle, n_of("cycle", quick), True, 500, 2 * DT)
+    rows["cycle_spin_us"] = _timed_row(bench_cycle, n_of("cycle", quick), True, 500, 2 * DT)
     say("cycle_unpaced_us")
-    rows["cycle_unpaced_us"] = _row(bench_cycle, n_of("cycle", quick), False)
+    rows["cycle_unpaced_us"] = _timed_row(bench_cycle, n_of("cycle", quick), False)
     say("scene_cycle_us")
-    rows["scene_cycle_us"] = _row(bench_scene, n_of("scene", quick))
+    rows["scene_cycle_us"] = _timed_row(bench_scene, n_of("scene", quick))
     say("viewer_scene_cycle_us (viewer process on, three arms, paced)")
-    rows["viewer_scene_cycle_us"] = _row(bench_viewer_scene, n_of("viewer", quick))
+    rows["viewer_scene_cycle_us"] = _timed_row(bench_viewer_scene, n_of("viewer", quick))
     say("ik_us / peer_pink_us")
     pair = _row(bench_ik_pair, n_of("ik", quick))
     rows.update(pair if "ik_us" in pair else {"ik_us": pair, "peer_pink_us": pair})
@@ -310,5 +335,5 @@ def run_latency(quick: bool = False, progress=None) -> dict:
     else:
         rows.update({k: delay for k in keys})
     say("hil_udp_us")
-    rows["hil_udp_us"] = _row(bench_udp, n_of("udp", quick))
+    rows["hil_udp_us"] = _timed_row(bench_udp, n_of("udp", quick))
     return rows

@@ -133,6 +133,9 @@ def latency_lines(result: dict) -> list[str]:
             elif "superseded_fraction" in row:
                 cells[5] = (f"superseded by a newer datagram {fmt(100 * row['superseded_fraction'], 2)} %"
                             f"; lost {row.get('lost', 0)}")
+        if isinstance(row.get("floors"), (int, float)):
+            cells[5] = (cells[5] + "; " if cells[5] else "") + \
+                f"{row['floors']:.0f} floors (floor beside it {fmt(row['floor_beside_us'])} us)"
         judged = [goals[g] for g in ROW_GOALS.get(name, ()) if g in goals]
         cells.insert(5, ", ".join(verdict(g["met"]) for g in judged))
         body.append(cells)
