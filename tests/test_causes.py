@@ -5,18 +5,10 @@ changes the IK's target pose there and nowhere else."""
 import math
 
 import numpy as np
-import pytest
 
 from footteleop.bench.causes import target_outside
-from footteleop.ik import RcmIK
-from footteleop.robot import load_scene
 
-
-@pytest.fixture(scope="module")
-def ik():
-    scene = load_scene()
-    return RcmIK(scene.arm("foot"), config=scene.ik, rcm_limits=scene.rcm_limits,
-                 tilt_floor=scene.tilt_floor)
+from test_reach import ik  # noqa: F401 - the shipped scene's RcmIK (module fixture)
 
 
 def test_target_outside_matches_the_ik_target_clamp(ik):

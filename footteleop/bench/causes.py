@@ -58,15 +58,10 @@ def _ik_like(pipe):
 
 
 def target_outside(ik, r) -> bool:
-    """True when the IK's target clamp (RcmIK._target_floats) moves r (4,): outside the [rcm]
-    box, or tilt under the coupled floor at r's (clipped) insertion."""
-    if ik.rcm_limits is None:
-        return False
-    lo, hi = ik.rcm_limits[:, 0], ik.rcm_limits[:, 1]
-    if np.any(r < lo) or np.any(r > hi):
-        return True
-    fl = getattr(ik, "tilt_floor", None)
-    return fl is not None and float(r[1]) < fl.at(float(r[2]))
+    """True when the IK's target clamp (RcmIK._target_floats: the [rcm] box, the coupled tilt
+    floor, the physical insertion bound) moves r (4,): its pose differs from r's own."""
+    r = [float(v) for v in r]
+    return ik._target_floats(r) != ik.rcm.pose_floats(*r)
 
 
 def _episodes(idx: np.ndarray) -> list[tuple[int, int]]:

@@ -279,25 +279,17 @@ def _row(fn, *args) -> dict:
 FLOOR_BESIDE_N = 3000
 
 
-def _beside(row: dict, floor_us: float | None) -> dict:
-    """``floor_beside_us`` (the floor's median measured just before the row) and ``floors``
-    (the row's median over it): this VM's speed drifts by 1.5x within minutes (floor 12.5 ->
-    19.2 us, 21 Dec), so two rows minutes apart compare only through their own floors."""
-    if floor_us and isinstance(row, dict) and isinstance(row.get("median"), (int, float)):
+def _timed_row(fn, *args) -> dict:
+    """A wall-clock row with ``floor_beside_us`` (the floor's median measured just before it)
+    and ``floors`` (the row's median over it): this VM's speed drifts by 1.5x within minutes
+    (floor 12.5 -> 19.2 us, 21 Dec), so two rows minutes apart compare only through their own
+    floors."""
+    floor_us = _row(bench_floor, FLOOR_BESIDE_N).get("median")
+    row = _row(fn, *args)
+    if floor_us and isinstance(row.get("median"), (int, float)):
         row["floor_beside_us"] = floor_us
         row["floors"] = row["median"] / floor_us
     return row
-
-
-def _floor_now() -> float | None:
-    r = _row(bench_floor, FLOOR_BESIDE_N)
-    return r.get("median")
-
-
-def _timed_row(fn, *args) -> dict:
-    """A wall-clock row with the floor measured right before it (:func:`_beside`)."""
-    f = _floor_now()
-    return _beside(_row(fn, *args), f)
 
 
 def run_latency(quick: bool = False, progress=None) -> dict:

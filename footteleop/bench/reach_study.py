@@ -63,10 +63,13 @@ def corner_misses(n: int = 3000) -> np.ndarray:
 def screen(misses: np.ndarray, tilt_lo_deg: float = -20.0, ins_lo: float = 0.02,
            box_deg: float = 45.0, box_m: float = 0.18) -> list[dict]:
     """Each candidate floor against the map's misses (see the module docstring)."""
+    from footteleop.tilt_floor import TiltFloor
+
     tilt, ins = np.degrees(misses[:, 1]), misses[:, 2]
     rows = []
     for sh, dep in CANDIDATES:
-        fl = tilt_lo_deg + (sh - tilt_lo_deg) / (dep - ins_lo) * np.maximum(0.0, dep - ins)
+        fl = np.degrees(TiltFloor.from_limits(math.radians(tilt_lo_deg), ins_lo,
+                                              math.radians(sh), dep).floor(ins))
         rows.append({"shallow_deg": sh, "depth_m": dep, "above": int((tilt > fl).sum()),
                      "near": int((tilt > fl - 0.5).sum()),
                      "removed": 0.5 * (sh - tilt_lo_deg) * (dep - ins_lo) / (box_deg * box_m)})

@@ -193,8 +193,11 @@ def figure(result: dict, path) -> None:
         a.set_ylabel(names[j])
     fl = result.get("tilt_floor")
     if fl:                      # the coupled tilt floor in the tilt-insertion panel
+        from footteleop.tilt_floor import TiltFloor
+
         i = np.linspace(lim[2, 0], lim[2, 1], 50)
-        f = fl["tilt_lo_deg"] + fl["slope_deg_per_mm"] * 1e3 * np.maximum(0.0, fl["depth_m"] - i)
+        f = np.degrees(TiltFloor(math.radians(fl["tilt_lo_deg"]), fl["depth_m"],
+                                 math.radians(1e3 * fl["slope_deg_per_mm"])).floor(i))
         ax[1].plot(f, i * 1e3, c="0.4", lw=1, label="tilt floor")
         ax[1].legend(loc="upper right", fontsize=8)
     fig.suptitle(f"[rcm] box: {100 * result['fraction']:.2f} % of {result['n']} samples reachable "

@@ -236,9 +236,9 @@ class LiveLoop:
 
                 leave_realtime(rt)
             else:
-                import gc
+                from .realtime import thaw_setup
 
-                gc.unfreeze()
+                thaw_setup()
         return self.report()
 
     def _read(self, src, until: float, now: float):

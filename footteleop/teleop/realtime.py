@@ -72,10 +72,15 @@ def enter_realtime(cpu: int | None = None, priority: int = 50, fifo: bool = True
 
 def freeze_setup() -> str:
     """Freeze everything allocated so far out of the collector's reach (a list splice, no pause;
-    automatic collection stays on); undo with ``gc.unfreeze()``. Returns what was done."""
+    automatic collection stays on); undo with :func:`thaw_setup`. Returns what was done."""
     gc.freeze()
     return (f"setup frozen ({gc.get_freeze_count():,} objects), automatic collection on"
             + ("" if gc.isenabled() else " (disabled by the caller)"))
+
+
+def thaw_setup() -> None:
+    """Undo :func:`freeze_setup`."""
+    gc.unfreeze()
 
 
 def leave_realtime(rep: dict) -> None:
