@@ -193,6 +193,34 @@ class RcmIK:
         self.limit = None
         # ``explain``: a dict the limit branches fill while it is not None (diagnostics only)
         self._why = None
+        self._kernel_setup(p)
+
+    def _kernel_setup(self, p) -> None:
+        """The compiled step's parameters (footteleop/ik/kernel.py) and its warm-up: one step at
+        home, so numba compiles (or loads its cache) here, never inside a control cycle.
+        ``use_kernel = false`` in [ik] (or no numba) keeps the reference form."""
+        from .kernel import KERNEL
+
+        self.kernel_fallbacks = 0
+        self._kernel = KERNEL if p.get("use_kernel", True) else None
+        vals = {"cx": self._c[0], "cy": self._c[1], "cz": self._c[2], "wr": self._wr,
+                "wl": self._wl, "L3": self._L3, "manip_home": self.manip_home,
+                "m_slow": self._m_slow, "m_stop": self._m_stop, "s_min": self._s_min,
+                "lam0": self._lam0, "lams": self._lams, "tip_max": self._tip_max,
+                "roll_max": self._roll_max, "kp": self._kp, "kl_z": self._kl_z,
+                "zone": self._zone, "kr": self._kr}
+        from .kernel import CONST_ROWS, PARAMS
+
+        self._kprm = np.array([vals[k] for k in PARAMS], float)
+        rows = {"q_hi": self.q_hi, "q_lo": self.q_lo, "q_home": self.q_home,
+                "v_step": self.v_step, "range_c": self._range_c, "g_home": self._g_home}
+        self._kconst = np.ascontiguousarray(np.stack([rows[k] for k in CONST_ROWS]), float)
+        self._kdq = np.zeros(self.nq)
+        self._kout = np.zeros(8)
+        if self._kernel is not None:
+            R, t = self.rcm.pose_floats(*self.home_rcm().tolist())
+            self._step(self.q_home.copy(), R, t)
+            self.kernel_fallbacks = 0
 
     def _manipulability(self, q) -> float:
         """sqrt(det(Js Js^T)), Js the tip Jacobian with angular rows times ``singular_length``."""
@@ -236,10 +264,10 @@ class RcmIK:
     def step(self, q: np.ndarray, target) -> IKResult:
         """One cycle from q toward ``target``: RCM coordinates r (4,) or a tool pose (pin.SE3)."""
         if isinstance(target, pin.SE3):
-            Rt, tt = target.rotation.ravel().tolist(), target.translation.tolist()
+            Rt, tt = tuple(target.rotation.ravel().tolist()), tuple(target.translation.tolist())
         else:
             Rt, tt = self._target_floats(target)
-        return self._step(np.asarray(q, float), Rt, tt)
+        return self._step(np.ascontiguousarray(q, float), Rt, tt)
 
     def _solve(self, Hb, HbT, e5, mu2):
         """Levels 1-3 (module docstring) for the columns in Hb = [J_w; z] (7, k), HbT = Hb^T,
@@ -280,7 +308,33 @@ class RcmIK:
         return 1.0 if m >= 1.0 else max(0.0, m)
 
     def _step(self, q, Rt, tt) -> IKResult:
-        """One step from q (nq,) to the target R* (row-major, 9 floats), t* (3 floats).
+        """One step from q (nq,) to the target R* (row-major, 9 floats), t* (3 floats): the
+        kinematics, then the compiled arithmetic (footteleop/ik/kernel.py), then the extra
+        limits; the reference form when the kernel is missing, the step box binds or the level-1
+        matrix is not positive definite (the kernel says which)."""
+        kern = self._kernel
+        if kern is None:
+            return self._step_reference(q, Rt, tt)
+        m, d, f = self.model, self.data, self.frame
+        pin.computeJointJacobians(m, d, q)                 # forward kinematics included
+        H = pin.updateFramePlacement(m, d, f).homogeneous
+        J = pin.getFrameJacobian(m, d, f, pin.LOCAL)
+        o = self._kout
+        kern(J, H, Rt, tt, q, self._kprm, self._kconst, self._Hb, self._U, self._kdq, o)
+        rcm_err, tip_err, eroll, scale, manip, _, _, flag = o.tolist()
+        if flag != 0.0:
+            self.kernel_fallbacks += 1
+            return self._step_reference(q, Rt, tt)
+        dq = self._kdq.copy()
+        limited = False
+        if self.limit is not None:
+            dq, limited = self.limit.apply(self, q, dq)
+            if limited and self._why is not None:
+                self._why["collision"] = True
+        return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, manip, eroll)
+
+    def _step_reference(self, q, Rt, tt) -> IKResult:
+        """``_step`` in its reference form: the same equations on NumPy buffers.
 
         The 3-vector algebra (w, e_p, the roll error) is done on Python floats and the per-joint
         work in a few NumPy calls on preallocated buffers: on arrays this small each NumPy call
