@@ -212,9 +212,14 @@ class RcmIK:
         from .kernel import CONST_ROWS, PARAMS
 
         self._kprm = np.array([vals[k] for k in PARAMS], float)
-        rows = {"q_hi": self.q_hi, "q_lo": self.q_lo, "q_home": self.q_home,
-                "v_step": self.v_step, "range_c": self._range_c, "g_home": self._g_home}
-        self._kconst = np.ascontiguousarray(np.stack([rows[k] for k in CONST_ROWS]), float)
+        names = {"q_hi": "q_hi", "q_lo": "q_lo", "q_home": "q_home", "v_step": "v_step",
+                 "range_c": "_range_c", "g_home": "_g_home"}
+        K = self._kconst = np.ascontiguousarray(
+            np.stack([getattr(self, names[k]) for k in CONST_ROWS]), float)
+        # the solver's own arrays become rows of K: a change made in place (e.g. a narrowed
+        # soft box) reaches both forms
+        for i, k in enumerate(CONST_ROWS):
+            setattr(self, names[k], K[i])
         self._kdq = np.zeros(self.nq)
         self._kout = np.zeros(8)
         if self._kernel is not None:

@@ -6,7 +6,11 @@ last stamp is the joint command(s) out. A cycle **misses its deadline** when
     busy_k = end_k - s_k > P          (sample in at the start -> command out took > one period)
     or  |s_k - s_(k-1) - P| > P       (start-to-start jitter above one period)
 
-with P the period. The report gives the misses, their fraction, busy p50 / p99 / p99.9 / max, the
+with P the period, end_k the stamp of the commands out: the last stamp, or the one named by
+``command`` when work that does not change this cycle's commands follows them (the pipeline's
+``account``: tracking, clamps for the next cycle, counters). That work is in ``work_us``
+(start -> last stamp); it must fit the period too, or the next start is late (the jitter
+criterion) — ``work_over_period`` counts the cycles where it did not. The report gives the misses, their fraction, busy p50 / p99 / p99.9 / max, the
 start jitter's, and the stage breakdown of the worst cycle (the one with the largest busy time),
 copied out of the ring when it happens, plus the last ``ring`` cycles' rows for inspection.
 Pushing a cycle writes a few preallocated slots: no allocation in the loop.
@@ -35,9 +39,15 @@ class CycleTrace:
     end); all times ``perf_counter_ns``.
     """
 
-    def __init__(self, period: float, stages, n: int = 1 << 17, ring: int = 4096):
+    def __init__(self, period: float, stages, n: int = 1 << 17, ring: int = 4096,
+                 command: str | None = None):
         self.period_ns = int(round(period * 1e9))
         self.stages = tuple(stages)
+        # the stamp that is "commands out" (default the last): its column in a row
+        self._cmd = len(self.stages) if command is None else self.stages.index(command) + 1
+        self.command = self.stages[self._cmd - 1]
+        self.work = np.zeros(n, np.int64)
+        self.work_over = 0
         self.rows = np.zeros((ring, len(self.stages) + 1), np.int64)
         self.busy = np.zeros(n, np.int64)
         self.jitter = np.zeros(n, np.int64)
@@ -63,11 +73,14 @@ class CycleTrace:
         """Close the cycle (after its last mark); True if it missed its deadline."""
         row, P = self._row, self.period_ns
         s = int(row[0])
-        busy = int(row[-1]) - s
+        busy = int(row[self._cmd]) - s
+        work = int(row[-1]) - s
         jit = 0 if self._prev_start is None else s - self._prev_start - P
         self._prev_start = s
         k = self.count % self.busy.size
         self.busy[k] = busy
+        self.work[k] = work
+        self.work_over += work > P
         self.jitter[k] = jit
         miss_b, miss_j = busy > P, abs(jit) > P
         self.busy_misses += miss_b
@@ -89,9 +102,14 @@ class CycleTrace:
                "deadline_miss_fraction": (self.misses / self.count) if self.count else None,
                "busy_misses": int(self.busy_misses), "jitter_misses": int(self.jitter_misses),
                "cycle_us": _pcts_us(self.busy[:n]),
+               "command_after": self.command,
                "start_jitter_us": _pcts_us(np.abs(self.jitter[:n])),
-               "miss_definition": "busy (cycle start -> last command out) > period, or "
+               "miss_definition": f"busy (cycle start -> commands out, after "
+                                  f"'{self.command}') > period, or "
                                   "|start-to-start - period| > period"}
+        if self._cmd < len(self.stages):
+            out["work_us"] = _pcts_us(self.work[:n])
+            out["work_over_period"] = int(self.work_over)
         if self.worst_index >= 0:
             w = self.worst
             out["worst_cycle"] = {

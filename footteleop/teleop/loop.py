@@ -3,10 +3,11 @@
 One iteration (docs/live.md)::
 
     s = source.read(timeout)            # next valid sample or None (bad frames never get here)
-    sample:  watchdog.feed(s.t_host); tare while taring; pipeline.step(forces, t) -> q;
-             latency = perf_counter() - s.t_host; recorder.write (after q is out)
-    none by the deadline:  pipeline.step(None, t)   # zero-order hold; keeps the law/Ruckig/IK at
-                                                    # the control rate when the input is slower
+    sample:  watchdog.feed(s.t_host); tare while taring; pipeline.command_step(forces, t) -> q;
+             joint command out; latency = perf_counter() - s.t_host; pipeline.account()
+             (tracking, next-cycle clamps, counters); recorder.write (after q is out)
+    none by the deadline:  pipeline.command_step(None, t), out, account()   # zero-order hold;
+                                       # keeps the law/Ruckig/IK at the rate when the input is slower
     supervise: watchdog.check(now) -> hold (disengage) + alert; keys / auto-engage; viewer
     joint command out: q_cmd = the pipeline's q while engaged, frozen while held
 
@@ -145,7 +146,9 @@ class LiveLoop:
         from .realtime import IdleGC
 
         #: deadline accounting: start = sample arrival (t_host) or the filler's start
-        self.trace = CycleTrace(self.period, ("pipeline", "command"))
+        # the pipeline's accounting runs after the command is out (Pipeline.command_step / account)
+        self._split = hasattr(pipeline, "command_step") and hasattr(pipeline, "account")
+        self.trace = CycleTrace(self.period, ("pipeline", "command", "account"), command="command")
         self._idle = IdleGC()
         self.realtime_granted = None
         #: what the non-realtime loop did with the garbage collector (realtime.freeze_setup)
@@ -266,11 +269,16 @@ class LiveLoop:
         t_start = time.perf_counter()
         tr = self.trace
         tr.start(int((t_start if sample is None else min(sample.t_host, t_start)) * 1e9))
-        out = self.pipeline.step(forces, self._t(t_start))
+        pipe = self.pipeline
+        split = self._split
+        out = (pipe.command_step if split else pipe.step)(forces, self._t(t_start))
         tr.mark(0, time.perf_counter_ns())
         self._command(out.q)
         t_out = time.perf_counter()          # the joint command is out
         tr.mark(1, int(t_out * 1e9))
+        if split:
+            pipe.account()                   # tracking, next-cycle clamps, counters
+        tr.mark(2, time.perf_counter_ns())
         tr.end()
         self.out = out
         live_safety.after_step(self, out)

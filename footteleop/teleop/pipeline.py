@@ -151,6 +151,8 @@ class Pipeline:
         self.qd_step = self.arm.v_max * self.dt                 # rad per cycle at v_max
         self._lock = threading.Lock()
         self._snap: dict | None = None
+        self._pending = None           # the cycle command_step began and account has not ended
+        self.command_s = 0.0           # s, the last command_step (sample in -> command out)
         self.last_stage_error = ""
         n = len(self.arm.q_home)
         self.out = CycleOutput(0.0, self.ik.q, self.ik.dq, self.command.out.position,
@@ -205,14 +207,28 @@ class Pipeline:
     # ---------------------------------------------------------------- the cycle
     def step(self, forces, t: float) -> CycleOutput:
         """One control cycle at time ``t`` (s). ``forces`` (8,) N: the sample that arrived this
-        cycle, or None when none did (the last valid one is held)."""
+        cycle, or None when none did (the last valid one is held). The same as
+        :meth:`command_step` followed by :meth:`account`."""
+        out = self.command_step(forces, t)
+        self.account()
+        return out
+
+    def command_step(self, forces, t: float) -> CycleOutput:
+        """The first part of a cycle: sample in -> joint command out (``out.q``, ``out.hold``,
+        ``out.engaged``, ``out.reason``), checked by the safety monitor. A loop sends the
+        command, then calls :meth:`account` (before the next cycle) for the rest: the
+        tracking against the operator, the saturation and windup clamps (they shape the *next*
+        cycle's smoother state), the clearance report and the counters. Calling this again
+        first accounts for the previous cycle."""
+        if self._pending is not None:
+            self.account()
         c0 = time.perf_counter()
         out = self.out
         cmd = self.command
         law = cmd.law
         # the operator's mapping (r0, u0, rho) may change only inside Command.step (the law's
         # own integration and the clutch's latch): a change between two cycles, or after the
-        # command in this one (below), is a mapping shift
+        # command in this one (account), is a mapping shift
         if self._mstate is not None and (law.r0.tolist(), law.u0.tolist(),
                                          law.rho.tolist()) != self._mstate:
             self.mapping_shifts += 1
@@ -250,15 +266,46 @@ class Pipeline:
         else:
             res = self.ik.step(p)
             self._last_roll_error = res.roll_error
+        # the independent monitor on the URDF limits, before the command leaves: on a breach
+        # q stays at the last safe q (teleop/holds.py)
+        tripped = hs.check() is not None
+        with self._lock:
+            out.t = t
+            out.engaged = co.engaged and not tripped
+            out.hold = co.hold or tripped
+            out.reason = "monitor" if tripped else co.reason
+            out.rcm_error = res.rcm_error
+            out.tip_error = res.tip_error
+            out.fault = fault
+            out.roll_error = res.roll_error
+            out.ik_scale = res.scale
+            self._snap = None
+        self._pending = (c0, co, p, res, frozen, tripped, mstate)
+        self.command_s = time.perf_counter() - c0
+        return out
+
+    def account(self) -> None:
+        """The rest of the cycle :meth:`command_step` began (nothing here changes this cycle's
+        joint command): the clearance at the input q, the tracking errors against the operator's
+        command and the shadow smoother, the saturation and windup clamps (skipped on a held or
+        monitor-tripped cycle: the brake or the monitor set the smoother), the mapping-shift,
+        limit and mechanism counters, the rings behind :meth:`report`. No-op if nothing is
+        pending."""
+        pend = self._pending
+        if pend is None:
+            return
+        self._pending = None
+        c0, co, p, res, frozen, tripped, mstate = pend
+        out = self.out
+        law = self.command.law
         if self.collision is not None:
             self.collision.observe()          # min_clearance_mm at this cycle's input q
         e_raw, roll_raw, e_s, roll_s = self.tracking.step(self.ik.q, co.position, co.velocity,
                                                           co.rate_mode)
-        sat = False if frozen else self.saturation.step(self.ik.q, p, self.tracking.fk,
-                                                          self.ik.dq)
-        if not frozen:
+        still = not frozen and not tripped
+        sat = self.saturation.step(self.ik.q, p, self.tracking.fk, self.ik.dq) if still else False
+        if still:
             self.windup.step(res, self.ik.q, co.u)
-        tripped = hs.check() is not None         # URDF limits, last: q stays at the last safe q
         m_end = (law.r0.tolist(), law.u0.tolist(), law.rho.tolist())
         if m_end != mstate:
             self.mapping_shifts += 1
@@ -298,18 +345,8 @@ class Pipeline:
         if vl:
             self.velocity_limit_violations += 1
         with self._lock:
-            out.t = t
-            out.engaged = co.engaged and not tripped
-            out.hold = co.hold or tripped
-            out.reason = "monitor" if tripped else co.reason
-            out.rcm_error = res.rcm_error
-            out.tip_error = res.tip_error
-            out.fault = fault
             out.command_error, out.command_roll_error = e_raw, roll_raw
             out.smoothed_error, out.smoothed_roll_error = e_s, roll_s
-            out.roll_error = res.roll_error
-            out.ik_scale = res.scale
-            self._snap = None
         self.cycles += 1
         k = self._ring_pos
         self._rcm[k] = res.rcm_error
@@ -317,7 +354,6 @@ class Pipeline:
         self._trk[k] = (e_raw, roll_raw, e_s, roll_s, res.roll_error, driving, sat)
         self._cycle[k] = time.perf_counter() - c0
         self._ring_pos = (k + 1) % TIMING_RING
-        return out
 
     def smoother_position(self) -> np.ndarray:
         """Ruckig's position after any saturation clamp this cycle (the next start state)."""
