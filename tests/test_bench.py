@@ -135,6 +135,7 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
     for name in ("cycle_us", "cycle_unpaced_us", "scene_cycle_us", "viewer_scene_cycle_us", "hil_udp_us"):
         r = rows[name]
         assert r["floor_beside_us"] > 0 and r["floors"] == pytest.approx(r["median"] / r["floor_beside_us"])
+        assert r["floor_beside_us"] == pytest.approx(sum(r["floor_before_after_us"]) / 2)
     assert rows["scene_cycle_us"]["floors"] > rows["cycle_unpaced_us"]["floors"]   # three arms
     assert "floors (floor beside it" in out
     assert rows["cycle_us"]["driving_fraction"] > 0.5       # the arm was actually driven
@@ -143,7 +144,12 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
     assert 0.0 <= hil["superseded_fraction"] <= 1.0
     vs = rows["viewer_scene_cycle_us"]
     assert 0.0 <= vs["deadline_miss_fraction"] <= 1.0 and vs["viewer"]["published"] > 0
-    assert set(vs["worst_cycle"]["stages_us"]) == {"foot", "left", "right", "viewer"}
+    assert set(vs["worst_cycle"]["stages_us"]) == {"foot", "left", "right", "account", "viewer"}
+    # the percentiles end at the three commands out; the whole cycle (accounting, publish) is
+    # work_us, never shorter
+    assert vs["work_us"]["median"] >= vs["median"] and vs["work_over_period"] >= 0
+    for name in ("cycle_us", "scene_cycle_us"):
+        assert rows[name]["work_us"]["median"] > rows[name]["median"], name
     assert vs["viewer"]["errors"] == 0 and not vs["viewer"]["dead"]
     for key in ("onset_ms", "added_delay_ms", "rest_jitter"):
         assert all(math.isfinite(rows[key][s]) for s in ("ours", "paper")), key

@@ -49,6 +49,21 @@ def test_misses_count_busy_and_start_jitter_and_the_worst_cycle_is_broken_down()
     np.testing.assert_allclose(rows[-1], [0.1, 0.1, 0.1])
 
 
+def test_work_after_the_commands_counts_apart_from_the_busy_time():
+    """command= names the stamp where the commands are out: busy ends there, the accounting after
+    it is work_us (and work_over_period), not a busy miss."""
+    tr = CycleTrace(1e-3, ("foot", "hands", "account"), n=100, ring=8, command="hands")
+    cycles = [(k * MS, [k * MS + 200_000, k * MS + 600_000, k * MS + 900_000]) for k in range(5)]
+    cycles[2] = (2 * MS, [2 * MS + 200_000, 2 * MS + 700_000, 2 * MS + 1_200_000])  # work 1.2 ms
+    _run(tr, cycles)
+    r = tr.report()
+    assert r["command_after"] == "hands" and r["busy_misses"] == 0
+    assert r["cycle_us"]["max"] == pytest.approx(700.0)
+    assert r["work_us"]["max"] == pytest.approx(1200.0) and r["work_over_period"] == 1
+    assert "after 'hands'" in r["miss_definition"]
+    assert "work_us" not in CycleTrace(1e-3, ("a", "b")).report()     # command = the last stamp
+
+
 def test_the_ring_wraps_without_growing():
     tr = CycleTrace(1e-3, ("a",), n=16, ring=4)
     _run(tr, [(k * MS, [k * MS + 10_000]) for k in range(100)])

@@ -218,3 +218,36 @@ def test_pipeline_step_loop_equals_replay_and_invariants(rec, scene):
     assert np.all(np.abs(res.dq) <= a.qd_step * (1 + 1e-12))
     assert res.report["joint_limit_violations"] == 0 == res.report["velocity_limit_violations"]
     assert res.rcm_error.max() < 5e-5 and res.tip_error.max() < 2e-3
+
+
+def test_command_step_then_account_equals_step(rec, scene):
+    """The split cycle (joint command out between the two halves, as the live loop and the scene
+    run it) gives the same commands, errors and report as ``step``; and command_step twice in a
+    row accounts for the first cycle on its own."""
+    r1 = rec.select(block="diagonal")
+    t = np.asarray(r1.t, float)[:1500]
+    F = np.asarray(r1.forces, float)[:1500]
+    a = Pipeline.from_recording(rec, scene=scene)
+    b = Pipeline(a.mapping.model, device=a.device, scene=scene, sample_hz=rec.sample_rate_hz)
+    for k in range(len(t)):
+        oa = a.step(F[k], float(t[k]))
+        qa = (oa.q.copy(), oa.command_error, oa.smoothed_error, oa.reason, oa.saturated.copy())
+        ob = b.command_step(F[k], float(t[k]))
+        q_out = ob.q.copy()
+        if k % 7:
+            b.account()                      # else: the next command_step accounts first
+        assert np.array_equal(q_out, qa[0]) and ob.reason == qa[3]
+        if k % 7:
+            assert (ob.command_error, ob.smoothed_error) == qa[1:3]
+            assert np.array_equal(ob.saturated, qa[4])
+        for p in (a, b):
+            if p.out.reason in ("disengaged", "input_loss"):
+                p.engage()
+    b.account()
+    ra, rb = a.report(), b.report()
+    assert ra["cycles"] == rb["cycles"] == len(t)
+    timing = {k for k in ra if "cycle" in k and "us" in k} | {"synthetic"}   # b: no recording
+    same = {k: v for k, v in ra.items() if k not in timing}
+    assert same == {k: v for k, v in rb.items() if k not in timing}
+    assert ra["driving_cycles"] > 1000
+    assert a.mapping_shifts == b.mapping_shifts

@@ -5,8 +5,9 @@ Rows (each a Summary of perf_counter_ns samples, or ``{"error": ...}`` if a stag
 - ``floor_us``: Pinocchio forward kinematics + one frame Jacobian + one Ruckig update (4 DOF),
   the least any foot-to-arm cycle must do; the cycle goal is p50 <= 4x this floor.
 - ``cycle_us`` (1 kHz paced) and ``cycle_unpaced_us``: sample in -> joint command out through
-  ``footteleop.teleop.Pipeline.step``.
-- ``scene_cycle_us``: the three arms in one cycle.
+  ``footteleop.teleop.Pipeline.command_step``; each row's ``work_us`` adds the cycle's
+  ``account`` (tracking, next-cycle clamps, counters: after the command, inside the period).
+- ``scene_cycle_us``: the three arms in one cycle (to the three commands out; ``work_us`` too).
 - ``viewer_scene_cycle_us``: the three arms with the viewer process on, paced, with deadline
   misses and the worst cycle's stages (bench/viewer_row.py).
 - ``ik_us`` / ``peer_pink_us``: one IK step, ours and Pink's (daqp), same targets, same limits.
@@ -174,7 +175,9 @@ def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4,
     """One Pipeline.step per cycle with a fresh sample every cycle (1 kHz input, the heavier
     case: the per-sample stages run every cycle), forces from subject01 resampled to 1 kHz.
 
-    Timed from just before the sample is handed in to the return of the joint command. Paced:
+    Timed from just before the sample is handed in to the return of the joint command
+    (``Pipeline.command_step``); ``work_us``: to the end of the cycle's ``account`` (the
+    tracking, the next cycle's clamps, the counters), which the period must also hold. Paced:
     a RateLimiter at 1 kHz; ``wake_late_us`` is how late the loop woke after each deadline.
     ``spin``: the limiter busy-waits this long before each deadline (>= the period: it never
     sleeps, as a real-time loop that owns its core would).
@@ -182,6 +185,7 @@ def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4,
     pipe, rec, label = make_pipeline(1.0 / DT)
     F = forces_at(rec, 1.0 / DT, n + warmup)
     samples = np.empty(n, dtype=np.int64)
+    work = np.empty(n, dtype=np.int64)
     late = np.empty(n, dtype=np.int64)
     clock = time.perf_counter_ns
     # the bench loop is alone in its process: spin without yielding (as the bench always did)
@@ -199,12 +203,15 @@ def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4,
                 deadline = rate.sleep()
                 woke = clock()
             t0 = clock()
-            o = pipe.step(F[k], k * DT)
-            t1 = clock()
+            o = pipe.command_step(F[k], k * DT)
+            t1 = clock()                     # the joint command is out
+            pipe.account()
+            t2 = clock()
             _keep_engaged(pipe, o)
             i = k - warmup
             if i >= 0:
                 samples[i] = t1 - t0
+                work[i] = t2 - t0
                 driving += o.reason == ""
                 if rate is not None:
                     late[i] = woke - int(deadline * 1e9)
@@ -212,7 +219,8 @@ def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4,
         granted = _rt_done(rt)
     row = {**summarize(samples).as_dict(), "input": label, "sample_rate_hz": 1.0 / DT,
            "paced_hz": 1.0 / DT if paced else None, "driving_fraction": driving / n,
-           "joint_limit_violations": int(pipe.joint_limit_violations), "realtime": granted}
+           "joint_limit_violations": int(pipe.joint_limit_violations), "realtime": granted,
+           "work_us": summarize(work).as_dict(), "work_over_period": int((work > DT * 1e9).sum())}
     if rate is not None:
         row["wake_late_us"] = summarize(late).as_dict()
         row["overruns"] = rate.overruns
@@ -233,6 +241,7 @@ def bench_scene(n: int, paced: bool = True, warmup: int = 500, realtime: bool = 
     F = forces_at(rec, 1.0 / DT, n + warmup)
     zero = np.zeros(4)
     samples = np.empty(n, dtype=np.int64)
+    work = np.empty(n, dtype=np.int64)
     clock = time.perf_counter_ns
     rate = RateLimiter(1.0 / DT, spin=3e-4, yield_gil=False) if paced else None
     from footteleop.teleop.realtime import IdleGC
@@ -246,19 +255,23 @@ def bench_scene(n: int, paced: bool = True, warmup: int = 500, realtime: bool = 
                 rate.sleep()
             t = k * DT
             t0 = clock()
-            o = pipe.step(F[k], t)
+            o = pipe.command_step(F[k], t)
             poses = hands.poses(t)
             for h in arms:
                 h.step(poses.get(h.name, zero))
-            t1 = clock()
+            t1 = clock()                     # the three joint commands are out
+            pipe.account()
+            t2 = clock()
             _keep_engaged(pipe, o)
             if k >= warmup:
                 samples[k - warmup] = t1 - t0
+                work[k - warmup] = t2 - t0
     finally:
         granted = _rt_done(rt)
     row = {**summarize(samples).as_dict(), "arms": [pipe.arm.name] + [h.name for h in arms],
            "input": label, "hands": "ScriptedHands (suturing pattern)",
-           "paced_hz": 1.0 / DT if paced else None, "realtime": granted}
+           "paced_hz": 1.0 / DT if paced else None, "realtime": granted,
+           "work_us": summarize(work).as_dict(), "work_over_period": int((work > DT * 1e9).sum())}
     if rate is not None:
         row["overruns"] = rate.overruns
         row.update(_misses(samples, None))
@@ -280,14 +293,17 @@ FLOOR_BESIDE_N = 3000
 
 
 def _timed_row(fn, *args) -> dict:
-    """A wall-clock row with ``floor_beside_us`` (the floor's median measured just before it)
-    and ``floors`` (the row's median over it): this VM's speed drifts by 1.5x within minutes
+    """A wall-clock row with ``floor_beside_us`` (the mean of the floor's medians measured just
+    before and just after it, both in ``floor_before_after_us``) and ``floors`` (the row's median over it): this VM's speed drifts by 1.5x within minutes
     (floor 12.5 -> 19.2 us, 21 Dec), so two rows minutes apart compare only through their own
     floors."""
-    floor_us = _row(bench_floor, FLOOR_BESIDE_N).get("median")
+    before = _row(bench_floor, FLOOR_BESIDE_N).get("median")
     row = _row(fn, *args)
-    if floor_us and isinstance(row.get("median"), (int, float)):
+    after = _row(bench_floor, FLOOR_BESIDE_N).get("median")
+    if before and after and isinstance(row.get("median"), (int, float)):
+        floor_us = 0.5 * (before + after)
         row["floor_beside_us"] = floor_us
+        row["floor_before_after_us"] = [before, after]
         row["floors"] = row["median"] / floor_us
     return row
 

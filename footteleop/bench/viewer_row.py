@@ -1,11 +1,13 @@
 """``viewer_scene_cycle_us``: the three arms at 1 kHz, paced, with the viewer process on.
 
-The loop of ``scene_cycle_us`` (foot Pipeline.step with a fresh sample every cycle + both hand
-arms on the scripted suturing pattern), plus a ViewerState published at 60 Hz into the viewer
-process's shared memory (footteleop.viewer.process: a real meshcat server and SceneViewer in
+The loop of ``scene_cycle_us`` (foot Pipeline.command_step with a fresh sample every cycle + both
+hand arms on the scripted suturing pattern: the three joint commands out; then the foot's
+``account``), plus a ViewerState published at 60 Hz into the viewer process's shared memory (footteleop.viewer.process: a real meshcat server and SceneViewer in
 another process) and its non-blocking health check. Set up as a deadline-keeping loop
 (footteleop.teleop.realtime: gc frozen and collected in the slack, pinned CPU, SCHED_FIFO where
 allowed); per-stage stamps and deadline misses by footteleop.teleop.deadlines.CycleTrace.
+The row's percentiles are sample in -> the three commands out; ``work_us`` is the whole cycle
+(with the accounting and the publish), ``work_over_period`` the cycles where that exceeded 1 ms.
 """
 
 from __future__ import annotations
@@ -49,13 +51,16 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
             cpus = allowed[:-1] if realtime and len(allowed) > 1 else None
             vp = ViewerProcess.for_scene(pipe.scene, server.zmq_url, rate_hz=30.0, cpus=cpus,
                                          alert=notices.append).start(timeout=600.0)
-        trace = CycleTrace(DT, ["foot"] + [h.name for h in arms] + ["viewer"], n=n)
+        # commands out after the last hand arm; the foot's accounting and the publish follow
+        trace = CycleTrace(DT, ["foot"] + [h.name for h in arms] + ["account", "viewer"], n=n,
+                           command=arms[-1].name)
         idle = IdleGC()
         ns, perf = time.perf_counter_ns, time.perf_counter
         pub_every = max(1, int(round(1.0 / (publish_hz * DT))))
         rt = enter_realtime() if realtime else None
         rate = RateLimiter(1.0 / DT, spin=3e-4, yield_gil=False)
         samples = np.empty(n, dtype=np.int64)
+        work = np.empty(n, dtype=np.int64)
         try:
             for k in range(n + warmup):
                 deadline = rate.next_deadline
@@ -68,7 +73,7 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
                 t0 = ns()
                 if timed:
                     trace.start(t0)
-                o = pipe.step(F[k], t)
+                o = pipe.command_step(F[k], t)
                 if timed:
                     trace.mark(0, ns())
                 poses = hands.poses(t)
@@ -76,6 +81,10 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
                     h.step(poses.get(h.name, zero))
                     if timed:
                         trace.mark(j + 1, ns())
+                t_cmd = ns()                       # the three joint commands are out
+                pipe.account()
+                if timed:
+                    trace.mark(len(arms) + 1, ns())
                 if vp is not None and k % pub_every == 0:
                     _, tip_cmd = pipe.ik.ik.target(o.r)
                     pin.framesForwardKinematics(foot.model, fk, o.q)
@@ -91,9 +100,10 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
                     vp.check(perf())
                 t1 = ns()
                 if timed:
-                    trace.mark(len(arms) + 1, t1)
+                    trace.mark(len(arms) + 2, t1)
                     trace.end()
-                    samples[k - warmup] = t1 - t0
+                    samples[k - warmup] = t_cmd - t0
+                    work[k - warmup] = t1 - t0
                 _keep_engaged(pipe, o)
         finally:
             if rt is not None:
@@ -105,6 +115,7 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
                "busy_misses": d["busy_misses"], "jitter_misses": d["jitter_misses"],
                "start_jitter_us": d["start_jitter_us"], "worst_cycle": d.get("worst_cycle"),
                "miss_definition": d["miss_definition"], "idle_gc_collections": idle.collections,
+               "work_us": summarize(work).as_dict(), "work_over_period": d["work_over_period"],
                "overruns": rate.overruns,
                "realtime": ({k: v for k, v in rt.items() if not k.startswith("_")}
                             if rt is not None else None),

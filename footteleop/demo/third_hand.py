@@ -2,9 +2,11 @@
 
 Every control cycle k (t_k = t_0 + k dt, dt = 1 / the pipeline's rate, robots/teleop.toml)::
 
-    foot   Pipeline.step(sample arriving at t_k or None, t_k)   recorded forces -> q_foot
+    foot   Pipeline.command_step(sample at t_k or None, t_k)    recorded forces -> q_foot
     hands  offsets = HandSource.poses(t_k - t_0)                 scripted / CSV / UDP
            HandArm.step(offsets[arm]) for "left", "right"        Smoother + RcmIK -> q_arm
+           (the three joint commands are out)
+    foot   Pipeline.account()                                    tracking, clamps, counters
     viewer publish(ViewerState) at most ``publish_hz`` (wall clock); never a meshcat call here
 
 Samples arrive as in ``Pipeline.run``: cycle k gets the newest sample with time <= t_k, once
@@ -219,8 +221,11 @@ class ThirdHand:
         world = pipe.collision.world if pipe.collision is not None else None
         period = 1.0 / publish_hz
         wall_dt = dt / speed if speed > 0 else dt
-        trace = CycleTrace(wall_dt, ["foot"] + [h.name for h in self.hand_arms] + ["viewer"],
-                           n=max(n_cyc, 1))
+        # the three commands are out after the last hand arm; the foot's accounting, the
+        # clearance report and the publish follow inside the period
+        trace = CycleTrace(wall_dt, ["foot"] + [h.name for h in self.hand_arms]
+                           + ["account", "viewer"], n=max(n_cyc, 1),
+                           command=self.hand_arms[-1].name if self.hand_arms else "foot")
         idle = IdleGC()
         last_pub = -math.inf
         samples, last_i, lag_max, k_done, engages, driving = 0, -1, 0.0, 0, 0, 0
@@ -237,18 +242,9 @@ class ThirdHand:
                 if i >= 0:
                     samples += 1
                     last_i = i
-                o = pipe.step(F[i] if i >= 0 else None, t)
-                if i >= 0 and o.reason in REENGAGE:
-                    # the replayed operator closes the clutch as soon as the stream is there,
-                    # and again after the recording's 30 s breaks between blocks (an input
-                    # loss latches until an explicit engage: footteleop.command.clutch)
-                    engages += pipe.engage()
-                elif not o.reason:
-                    driving += 1
+                o = pipe.command_step(F[i] if i >= 0 else None, t)
                 c1 = perf()
                 trace.mark(0, ns())
-                foot.record(k, o.rcm_error, o.tip_error, o.q, c1 - c0)
-                foot.record_command(k, o)
                 poses = self.hands.poses(t - ts[0])
                 for j, (h, st, zero) in enumerate(hands):
                     a = perf()
@@ -257,8 +253,21 @@ class ThirdHand:
                     if world is not None:
                         world.update(h.name, q, t)
                     trace.mark(j + 1, ns())
+                a = perf()                        # the three commands are out
+                pipe.account()                    # the foot's tracking, clamps, counters
+                foot_s = c1 - c0 + perf() - a
+                if i >= 0 and o.reason in REENGAGE:
+                    # the replayed operator closes the clutch as soon as the stream is there,
+                    # and again after the recording's 30 s breaks between blocks (an input
+                    # loss latches until an explicit engage: footteleop.command.clutch)
+                    engages += pipe.engage()
+                elif not o.reason:
+                    driving += 1
+                foot.record(k, o.rcm_error, o.tip_error, o.q, foot_s)
+                foot.record_command(k, o)
                 if world is not None:
                     pipe.clearance.observe()      # hand - hand, hand - table / patient
+                trace.mark(len(hands) + 1, ns())
                 if publish is not None:
                     now = perf()
                     if now - last_pub >= period:
@@ -266,7 +275,7 @@ class ThirdHand:
                         last_pub = now
                         if check is not None:
                             check(now)
-                trace.mark(len(hands) + 1, ns())
+                trace.mark(len(hands) + 2, ns())
                 trace.end()
                 end = perf()
                 cycle[k] = end - c0
