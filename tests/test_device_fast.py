@@ -90,6 +90,27 @@ def test_noisy_readings_take_gauss_newton():
     np.testing.assert_allclose(single, DEV.pose_from_forces_batch(F)[:, :3], atol=1e-12, rtol=0)
 
 
+def test_compiled_gauss_newton_equals_its_reference_form():
+    """device/kernel.py against SingleSample._gauss_newton_reference on noisy readings inside and
+    beyond the boundary, from the closed form and from home (the non-symmetric path)."""
+    from footteleop.device.fast import SingleSample
+
+    ss = SingleSample(DEV)
+    if ss._gn is None:
+        pytest.skip("numba not installed")
+    n = 0
+    for f in readings(DEV, 300, seed=11, scale=1.4, noise=0.03):
+        fl = [float(v) for v in f]
+        L = [L0 + min(max((fi - f0) / k, -ss._s0), ss._travel) for (f0, k, L0), fi in zip(ss._hooke, fl)]
+        for start in (ss._forward_closed(ss._closed, L), (0.0, 0.0, 0.0)):
+            a = ss._gauss_newton(*start, L)
+            b = ss._gauss_newton_reference(*start, L)
+            np.testing.assert_allclose(a[:4], b[:4], atol=1e-12, rtol=0)
+            np.testing.assert_allclose(np.array(a[4]), np.array(b[4]), atol=1e-12, rtol=0)
+            n += 1
+    assert n == 600
+
+
 def test_non_symmetric_geometry_uses_numerical():
     cfg = DEV.config
     base = cfg.base_points.copy()

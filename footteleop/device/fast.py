@@ -87,6 +87,15 @@ class SingleSample:
             (complex(float(a[0]), float(a[1])), complex(float(b[0]), float(b[1])))
             for a, b in zip(dev.base_points, dev.mobile_points)
         )
+        # the compiled Gauss-Newton (footteleop/device/kernel.py) and its buffers; warmed up
+        # at the end of __init__ so no control cycle waits for numba
+        from .kernel import GAUSS_NEWTON
+
+        self._gn = GAUSS_NEWTON
+        self._gn_a = np.array([a for a, _ in self._cpts], complex)
+        self._gn_b = np.array([b for _, b in self._cpts], complex)
+        self._gn_L = np.zeros(len(self._cpts))
+        self._gn_geo = np.zeros((len(self._cpts), 5))
         self._hooke = tuple(
             (float(f0), float(k), float(L0)) for f0, k, L0 in zip(cfg.pretension, cfg.k, dev.home_lengths)
         )
@@ -107,6 +116,8 @@ class SingleSample:
             self._closed = None
         else:
             self._closed = (float(lay.Aa), float(lay.B), float(lay.Am), float(lay.Bm), 8.0 * lay.P)
+        if self._gn is not None:     # compile (or load numba's cache) now, not in a cycle
+            self._gauss_newton(0.0, 0.0, 0.0, [L0 for _, _, L0 in self._hooke])
 
     # ------------------------------------------------------------------ public
     def pose_from_forces(self, forces, out: np.ndarray | None = None) -> np.ndarray:
@@ -270,6 +281,20 @@ class SingleSample:
         return res, geo
 
     def _gauss_newton(self, x, y, phi, L):
+        """``_gauss_newton_reference`` compiled (footteleop/device/kernel.py) when numba is there;
+        the same result to ~1 ulp per iteration (tests/test_device_fast.py)."""
+        gn = self._gn
+        if gn is None:
+            return self._gauss_newton_reference(x, y, phi, L)
+        Lb = self._gn_L
+        Lb[:] = L
+        x, y, phi, res, ok = gn(self._gn_a, self._gn_b, Lb, x, y, phi, _GN_DAMPING, _GN_TOL,
+                                _GN_ITER, self._gn_geo)
+        if not ok:
+            return self._numerical_fallback(x, y, phi, L)  # (near) singular: let LAPACK decide
+        return x, y, phi, res, [tuple(r) for r in self._gn_geo.tolist()]
+
+    def _gauss_newton_reference(self, x, y, phi, L):
         """kinematics.forward_numerical on floats: damped Gauss-Newton, same damping/tolerance/cap.
 
         Complex arithmetic for the geometry; the normal matrix A^T A uses |e_i| = 1
