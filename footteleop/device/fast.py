@@ -89,9 +89,9 @@ class SingleSample:
         )
         # the compiled Gauss-Newton (footteleop/device/kernel.py) and its buffers; warmed up
         # at the end of __init__ so no control cycle waits for numba
-        from .kernel import GAUSS_NEWTON
+        from .kernel import GAUSS_NEWTON, REFINE
 
-        self._gn = GAUSS_NEWTON
+        self._gn, self._refine = GAUSS_NEWTON, REFINE
         self._gn_a = np.array([a for a, _ in self._cpts], complex)
         self._gn_b = np.array([b for _, b in self._cpts], complex)
         self._gn_L = np.zeros(len(self._cpts))
@@ -117,7 +117,11 @@ class SingleSample:
         else:
             self._closed = (float(lay.Aa), float(lay.B), float(lay.Am), float(lay.Bm), 8.0 * lay.P)
         if self._gn is not None:     # compile (or load numba's cache) now, not in a cycle
-            self._gauss_newton(0.0, 0.0, 0.0, [L0 for _, _, L0 in self._hooke])
+            home = [L0 for _, _, L0 in self._hooke]
+            self._gauss_newton(0.0, 0.0, 0.0, home)
+            if self._closed is not None:
+                self._refine(self._gn_a, self._gn_b, self._gn_L, 0.0, 0.0, 0.0, _CLOSED_TOL,
+                             _GN_DAMPING, _GN_TOL, _GN_ITER, self._gn_geo)
 
     # ------------------------------------------------------------------ public
     def pose_from_forces(self, forces, out: np.ndarray | None = None) -> np.ndarray:
@@ -221,6 +225,16 @@ class SingleSample:
         closed = self._closed
         if closed is None:
             x, y, phi, res, geo = self._gauss_newton(0.0, 0.0, 0.0, L)
+        elif self._refine is not None:      # closure + Gauss-Newton compiled (device/kernel.py)
+            x, y, phi = self._forward_closed(closed, L)
+            Lb = self._gn_L
+            Lb[:] = L
+            x, y, phi, res, ok = self._refine(self._gn_a, self._gn_b, Lb, x, y, phi, _CLOSED_TOL,
+                                              _GN_DAMPING, _GN_TOL, _GN_ITER, self._gn_geo)
+            if not ok:
+                x, y, phi, res, geo = self._numerical_fallback(x, y, phi, L)
+            else:
+                geo = self._gn_geo.tolist()
         else:
             x, y, phi = self._forward_closed(closed, L)
             res, geo = self._closure(x, y, phi, L)

@@ -5,10 +5,11 @@ Gauss-Newton on the six closure equations (4) in Python complex floats, the same
 (1e-12), step tolerance (1e-15) and cap (50 iterations) as ``kinematics.forward_numerical``.
 Noisy readings (any real unit's) leave the closed form's residual above 1e-12 m, so every
 cycle with a bottomed spring runs it: ~36 us in Python on the shared VM, the modes stage's
-tail. This kernel is the same iteration and the closure at the result in one compiled call;
+tail. These kernels are the same iteration and the closure (``REFINE``: the closure of the closed
+form, then Gauss-Newton when it misses) in one compiled call;
 tests/test_device_fast.py checks the two agree to 1e-12.
 
-Without numba (``GAUSS_NEWTON is None``) the reference form runs.
+Without numba (``GAUSS_NEWTON is None``, ``REFINE is None``) the reference form runs.
 """
 
 from __future__ import annotations
@@ -69,11 +70,15 @@ def _gauss_newton_core(A, B, L, x, y, phi, damping, tol, n_iter, geo):
         x, y, phi = x + d0, y + d1, phi + d2
         if max(abs(d0), abs(d1), abs(d2)) < tol:
             break
-    # the closure at the result (SingleSample._closure)
+    return x, y, phi, _closure_core(A, B, L, x, y, phi, geo), True
+
+
+def _closure_core(A, B, L, x, y, phi, geo):
+    """SingleSample._closure: max_i |L_i(X) - L_i| (m), geo (6, 5) written at X."""
     R = complex(math.cos(phi), math.sin(phi))
     p = complex(x, y)
     res = 0.0
-    for i in range(n):
+    for i in range(A.shape[0]):
         rb = R * B[i]
         v = p + rb - A[i]
         Li = abs(v)
@@ -81,7 +86,22 @@ def _gauss_newton_core(A, B, L, x, y, phi, damping, tol, n_iter, geo):
         if not r <= res:
             res = r
         geo[i, 0], geo[i, 1], geo[i, 2], geo[i, 3], geo[i, 4] = v.real, v.imag, Li, rb.real, rb.imag
+    return res
+
+
+def _refine_core(A, B, L, x, y, phi, closed_tol, damping, tol, n_iter, geo):
+    """The closure at the closed form's (x, y, phi); Gauss-Newton from there when it misses by
+    more than ``closed_tol`` (SingleSample._pose): (x, y, phi, residual, ok)."""
+    res = _closure_core(A, B, L, x, y, phi, geo)
+    if res > closed_tol:
+        return _gauss_newton_core(A, B, L, x, y, phi, damping, tol, n_iter, geo)
     return x, y, phi, res, True
 
 
-GAUSS_NEWTON = None if njit is None else njit(cache=True)(_gauss_newton_core)
+if njit is None:
+    GAUSS_NEWTON = REFINE = None
+else:
+    _closure_core = njit(cache=True)(_closure_core)
+    _gauss_newton_core = njit(cache=True)(_gauss_newton_core)
+    GAUSS_NEWTON = _gauss_newton_core
+    REFINE = njit(cache=True)(_refine_core)
