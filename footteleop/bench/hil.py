@@ -28,8 +28,8 @@ def _emulate(conn, t, F, port: int, rate: float, duration: float) -> None:
 def bench_udp(n: int, warmup: int = 500) -> dict:
     """``hil_udp_us``: footteleop.input's Emulator, in its own process (as a device would be),
     sends subject01's forces resampled to 1 kHz as binary datagrams to a UdpSource on 127.0.0.1;
-    the receiving loop blocks on each datagram and runs Pipeline.step on it. Latency = joint
-    command out minus the emulator's send time of that sample (its epoch + device clock; both
+    the receiving loop blocks on each datagram and runs Pipeline.command_step on it (its
+    ``account`` after the command, as the live loop). Latency = joint command out minus the emulator's send time of that sample (its epoch + device clock; both
     processes read the same CLOCK_MONOTONIC through perf_counter, Linux).
 
     The emulator runs in a separate process because in a thread its 0.5 ms spin-wait holds the
@@ -107,8 +107,9 @@ def _receive(src, pipe, n, warmup, epoch, lat, wire, perf) -> tuple[int, int]:
             s = nxt
             superseded += seen >= warmup
             seen += 1
-        o = pipe.step(s.forces, (seen - 1) * DT)        # the newest sample's time
-        t_out = perf()
+        o = pipe.command_step(s.forces, (seen - 1) * DT)   # the newest sample's time
+        t_out = perf()                                   # the joint command is out
+        pipe.account()
         _keep_engaged(pipe, o)
         if seen > warmup:
             lat[timed] = t_out - (epoch + s.t_device)
