@@ -105,6 +105,10 @@ def test_goals_are_unknown_without_numbers_and_judged_with_them():
     assert g["added_delay"] is True and g["added_delay_paper"] is True   # 10 <= 0.3 * 40
     rows["viewer_scene_cycle_us"]["n"] = 59_999                          # shorter than 60 s
     assert {x["goal"]: x["met"] for x in latency_goals(rows)}["viewer_misses"] is None
+    # the VM's own misses (the busy-wait twin) ride along with the goal, never judge it
+    rows["viewer_spin_us"] = {"deadline_miss_fraction": 3e-4}
+    v = next(x for x in latency_goals(rows) if x["goal"] == "viewer_misses")
+    assert v["vm_floor"] == 3e-4 and v["met"] is None
 
 
 def _finite_rows(rows: dict) -> None:
@@ -151,6 +155,9 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
     for name in ("cycle_us", "scene_cycle_us"):
         assert rows[name]["work_us"]["median"] > rows[name]["median"], name
     assert vs["viewer"]["errors"] == 0 and not vs["viewer"]["dead"]
+    sp = rows["viewer_spin_us"]                      # the busy-wait twin: same loop, no arms
+    assert sp["input"].startswith("busy-wait") and sp["viewer"]["published"] > 0
+    assert sp["median"] == pytest.approx(vs["work_us"]["median"], rel=0.25, abs=50.0)
     for key in ("onset_ms", "added_delay_ms", "rest_jitter"):
         assert all(math.isfinite(rows[key][s]) for s in ("ours", "paper")), key
     # a 50 Hz step cannot show up at the tip before the step sample, nor after the 3 s hold;

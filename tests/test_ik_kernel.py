@@ -94,3 +94,26 @@ def test_kernel_with_the_collision_limit_and_near_singular(scene):
     a = fast.step(z, r0)
     _same(a, ref.step(z, r0))
     assert a.manipulability == 0.0 and a.scale == pytest.approx(fast.params["min_scale"])
+
+
+@pytest.mark.parametrize("box", [True, False])
+def test_kernel_target_equals_the_clamped_pose(scene, box):
+    """kernel.TARGET (inside KERNEL_R) against RcmIK._target_floats: the box clamp, the coupled
+    tilt floor and the insertion bounds, on r inside, outside and under the floor."""
+    from footteleop.ik.kernel import TARGET
+
+    arm = scene.arm("foot")
+    ik = RcmIK(arm, 1e-3, config=scene.ik, rcm_limits=scene.rcm_limits if box else None,
+               tilt_floor=scene.tilt_floor if box else None)
+    rng = np.random.default_rng(5)
+    lim = np.asarray(scene.rcm_limits, float)
+    Rt, tt = np.zeros(9), np.zeros(3)
+    moved = 0
+    for _ in range(2000):
+        r = rng.uniform(lim[:, 0] - 0.3 * np.ptp(lim, axis=1), lim[:, 1] + 0.3 * np.ptp(lim, axis=1))
+        TARGET(r, ik._ktp, Rt, tt)
+        R0, t0 = ik._target_floats(r)
+        np.testing.assert_allclose(Rt, R0, atol=1e-15, rtol=0)
+        np.testing.assert_allclose(tt, t0, atol=1e-15, rtol=0)
+        moved += not np.allclose(t0, ik.rcm.pose_floats(*r.tolist())[1])
+    assert moved > 200          # the clamps acted on many of them

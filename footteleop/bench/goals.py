@@ -31,10 +31,13 @@ def latency_goals(rows: dict) -> list[dict]:
     rj_ours, rj_paper = _num(rj.get("ours")), _num(rj.get("paper"))
     vs = rows.get("viewer_scene_cycle_us") or {}
     long_enough = isinstance(vs.get("n"), int) and vs["n"] >= 60_000
+    viewer = _goal("viewer_misses", "viewer on, three arms, 1 kHz, >= 60 s: deadline misses <= 1e-4",
+                   _get(rows, "viewer_scene_cycle_us", "deadline_miss_fraction")
+                   if long_enough or not vs else None, 1e-4, le)
+    # what the machine alone causes in the same loop (bench/viewer_row.py, spin_us)
+    viewer["vm_floor"] = _get(rows, "viewer_spin_us", "deadline_miss_fraction")
     return [
-        _goal("viewer_misses", "viewer on, three arms, 1 kHz, >= 60 s: deadline misses <= 1e-4",
-              _get(rows, "viewer_scene_cycle_us", "deadline_miss_fraction")
-              if long_enough or not vs else None, 1e-4, le),
+        viewer,
         _goal("viewer_p999", "viewer on, three arms: cycle p99.9 <= 1 ms",
               _get(rows, "viewer_scene_cycle_us", "p999"), 1000.0, le),
         _goal("cycle_p99", "paced cycle p99 <= 250 us", _get(rows, "cycle_us", "p99"), 250.0, le),

@@ -10,6 +10,8 @@ Rows (each a Summary of perf_counter_ns samples, or ``{"error": ...}`` if a stag
 - ``scene_cycle_us``: the three arms in one cycle (to the three commands out; ``work_us`` too).
 - ``viewer_scene_cycle_us``: the three arms with the viewer process on, paced, with deadline
   misses and the worst cycle's stages (bench/viewer_row.py).
+- ``viewer_spin_us``: its calibration twin, the arms' work replaced by a busy-wait as long as
+  that row's median cycle (``work_us``): the misses this VM causes by itself for such a loop.
 - ``ik_us`` / ``peer_pink_us``: one IK step, ours and Pink's (daqp), same targets, same limits.
 - ``onset_ms`` / ``added_delay_ms`` / ``rest_jitter`` / ``tracking``: ours vs the paper's
   moving average of 9 at 50 Hz (bench/step.py).
@@ -326,6 +328,11 @@ def run_latency(quick: bool = False, progress=None) -> dict:
     rows["scene_cycle_us"] = _timed_row(bench_scene, n_of("scene", quick))
     say("viewer_scene_cycle_us (viewer process on, three arms, paced)")
     rows["viewer_scene_cycle_us"] = _timed_row(bench_viewer_scene, n_of("viewer", quick))
+    say("viewer_spin_us (the same loop, the arms replaced by a busy-wait: the VM's own misses)")
+    spin = (rows["viewer_scene_cycle_us"].get("work_us") or {}).get("median")
+    rows["viewer_spin_us"] = (_row(bench_viewer_scene, n_of("viewer", quick), 500, 60.0, True,
+                                   True, float(spin)) if spin else
+                              {"error": "no viewer_scene_cycle_us median to spin for"})
     say("ik_us / peer_pink_us")
     pair = _row(bench_ik_pair, n_of("ik", quick))
     rows.update(pair if "ik_us" in pair else {"ik_us": pair, "peer_pink_us": pair})

@@ -62,7 +62,7 @@ def markdown(header: list[str], body: list[list[str]]) -> list[str]:
 
 
 LATENCY_ORDER = ["floor_us", "cycle_us", "cycle_no_rt_us", "cycle_spin_us", "cycle_unpaced_us",
-                 "scene_cycle_us", "viewer_scene_cycle_us", "ik_us", "peer_pink_us", "onset_ms",
+                 "scene_cycle_us", "viewer_scene_cycle_us", "viewer_spin_us", "ik_us", "peer_pink_us", "onset_ms",
                  "added_delay_ms", "rest_jitter", "tracking", "hil_udp_us"]
 #: rows given as ours vs paper
 PAIR_ROWS = ("onset_ms", "added_delay_ms", "rest_jitter", "step_delay_ms")
@@ -133,6 +133,10 @@ def latency_lines(result: dict) -> list[str]:
             elif "superseded_fraction" in row:
                 cells[5] = (f"superseded by a newer datagram {fmt(100 * row['superseded_fraction'], 2)} %"
                             f"; lost {row.get('lost', 0)}")
+        w = row.get("work_us")
+        if isinstance(w, dict) and isinstance(w.get("median"), (int, float)):
+            cells[5] = (cells[5] + "; " if cells[5] else "") + \
+                f"whole cycle (+ accounting after the commands) p50 {fmt(w['median'])} / p99 {fmt(w['p99'])} us"
         if isinstance(row.get("floors"), (int, float)):
             cells[5] = (cells[5] + "; " if cells[5] else "") + \
                 f"{row['floors']:.0f} floors (floor beside it {fmt(row['floor_beside_us'])} us)"
@@ -144,6 +148,8 @@ def latency_lines(result: dict) -> list[str]:
            *grid(["row", "median", "p99", "max", "n", "goal", "note"], body), "", "goals:"]
     for g in result["goals"]:
         detail = "" if g["met"] is None else f" ({fmt(g['value'], 2)} vs {fmt(g['limit'], 2)})"
+        if g.get("vm_floor") is not None:
+            detail += f"; the VM's own, same loop with a busy-wait: {fmt(g['vm_floor'], 2)}"
         out.append(f"  {verdict(g['met']):8s} {g['text']}{detail}")
     return out
 

@@ -23,7 +23,13 @@ from .stats import summarize
 
 
 def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
-                       realtime: bool = True, viewer: bool = True) -> dict:
+                       realtime: bool = True, viewer: bool = True,
+                       spin_us: float | None = None) -> dict:
+    """The row (module docstring). ``spin_us``: the calibration twin, ``viewer_spin_us``: the
+    same loop, viewer process, pacing and publish (of a state that no longer changes), with the
+    three arms' work replaced by a busy-wait of ``spin_us`` on the clock. A fixed spin can
+    only overrun or start late when the machine takes the CPU away (another tenant, the
+    hypervisor, an interrupt): its misses are this VM's own floor for a loop of that length."""
     from footteleop.demo.hand_arm import HandArm
     from footteleop.hands import ScriptedHands
     from footteleop.teleop.deadlines import CycleTrace
@@ -59,6 +65,9 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
         pub_every = max(1, int(round(1.0 / (publish_hz * DT))))
         rt = enter_realtime() if realtime else None
         rate = RateLimiter(1.0 / DT, spin=3e-4, yield_gil=False)
+        spin_ns = None if spin_us is None else int(spin_us * 1e3)
+        if spin_ns:
+            o = pipe.step(F[0], 0.0)            # one real state for the viewer to draw
         samples = np.empty(n, dtype=np.int64)
         work = np.empty(n, dtype=np.int64)
         try:
@@ -73,18 +82,26 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
                 t0 = ns()
                 if timed:
                     trace.start(t0)
-                o = pipe.command_step(F[k], t)
-                if timed:
-                    trace.mark(0, ns())
-                poses = hands.poses(t)
-                for j, h in enumerate(arms):
-                    h.step(poses.get(h.name, zero))
+                if spin_ns:
+                    while ns() < t0 + spin_ns:
+                        pass
+                    t_cmd = ns()
                     if timed:
-                        trace.mark(j + 1, ns())
-                t_cmd = ns()                       # the three joint commands are out
-                pipe.account()
-                if timed:
-                    trace.mark(len(arms) + 1, ns())
+                        for j in range(len(arms) + 2):
+                            trace.mark(j, t_cmd)
+                else:
+                    o = pipe.command_step(F[k], t)
+                    if timed:
+                        trace.mark(0, ns())
+                    poses = hands.poses(t)
+                    for j, h in enumerate(arms):
+                        h.step(poses.get(h.name, zero))
+                        if timed:
+                            trace.mark(j + 1, ns())
+                    t_cmd = ns()                       # the three joint commands are out
+                    pipe.account()
+                    if timed:
+                        trace.mark(len(arms) + 1, ns())
                 if vp is not None and k % pub_every == 0:
                     _, tip_cmd = pipe.ik.ik.target(o.r)
                     pin.framesForwardKinematics(foot.model, fk, o.q)
@@ -119,7 +136,8 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
                "overruns": rate.overruns,
                "realtime": ({k: v for k, v in rt.items() if not k.startswith("_")}
                             if rt is not None else None),
-               "arms": [pipe.arm.name] + [h.name for h in arms], "input": label,
+               "arms": [pipe.arm.name] + [h.name for h in arms],
+               "input": label if spin_ns is None else f"busy-wait of {spin_us:.0f} us per cycle",
                "paced_hz": 1.0 / DT, "publish_hz": publish_hz}
         if vp is not None:
             row["viewer"] = {**vp.status(), "notices": notices}

@@ -202,4 +202,54 @@ def _step_core(J, H, Rt, tt, q, prm, K, Hb, U, dq, out):
         rcm_err, tip_err, abs(eroll), scale, manip, mu2, e5, flag
 
 
-KERNEL = None if njit is None else njit(cache=True, fastmath=False)(_step_core)
+# the target's parameters (TARGET_PARAMS order): box on, r_lo (4), r_hi (4), floor on, floor
+# (tilt_lo, depth, slope), insertion bounds, then RcmFrame's 27 constants (_flat: R_ref,
+# K R_ref, K^2 R_ref row-major, interleaved) and the trocar
+TARGET_PARAMS = ("box", "lo0", "lo1", "lo2", "lo3", "hi0", "hi1", "hi2", "hi3", "floor",
+                 "f_tilt_lo", "f_depth", "f_slope", "ins_lo", "ins_hi")
+
+
+def _target_core(r, tp, Rt, tt):
+    """RcmIK._target_floats (the clamps) and RcmFrame.pose_floats (the pose) on r (4,) with
+    tp = TARGET_PARAMS + 27 frame constants + trocar (3): writes Rt (9,) row-major, tt (3,)."""
+    pan, tilt, ins, roll = r[0], r[1], r[2], r[3]
+    if tp[0] != 0.0:
+        pan = tp[1] if pan < tp[1] else tp[5] if pan > tp[5] else pan
+        tilt = tp[2] if tilt < tp[2] else tp[6] if tilt > tp[6] else tilt
+        ins = tp[3] if ins < tp[3] else tp[7] if ins > tp[7] else ins
+        roll = tp[4] if roll < tp[4] else tp[8] if roll > tp[8] else roll
+        if tp[9] != 0.0 and ins < tp[11]:
+            f = tp[10] + tp[12] * (tp[11] - ins)
+            tilt = f if tilt < f else tilt
+    ins = tp[13] if ins < tp[13] else tp[14] if ins > tp[14] else ins
+    o = 15
+    st, vt = math.sin(tilt), 1.0 - math.cos(tilt)
+    x = np.empty(9)
+    for i in range(9):
+        x[i] = tp[o + 3 * i] + st * tp[o + 3 * i + 1] + vt * tp[o + 3 * i + 2]
+    cp, sp = math.cos(pan), math.sin(pan)
+    y0, y1, y2 = cp * x[0] - sp * x[3], cp * x[1] - sp * x[4], cp * x[2] - sp * x[5]
+    y3, y4, y5 = sp * x[0] + cp * x[3], sp * x[1] + cp * x[4], sp * x[2] + cp * x[5]
+    y6, y7, y8 = x[6], x[7], x[8]
+    cr, sr = math.cos(roll), math.sin(roll)
+    Rt[0], Rt[1], Rt[2] = y0 * cr + y1 * sr, y1 * cr - y0 * sr, y2
+    Rt[3], Rt[4], Rt[5] = y3 * cr + y4 * sr, y4 * cr - y3 * sr, y5
+    Rt[6], Rt[7], Rt[8] = y6 * cr + y7 * sr, y7 * cr - y6 * sr, y8
+    c = o + 27
+    tt[0], tt[1], tt[2] = tp[c] + ins * y2, tp[c + 1] + ins * y5, tp[c + 2] + ins * y8
+
+
+def _step_r_core(J, H, r, tp, q, prm, K, Hb, U, dq, out, Rt, tt):
+    """``_target_core`` then ``_step_core``: one compiled call for an r target."""
+    _target_core(r, tp, Rt, tt)
+    _step_core(J, H, Rt, tt, q, prm, K, Hb, U, dq, out)
+
+
+if njit is None:
+    KERNEL = KERNEL_R = TARGET = None
+else:
+    _step_core = njit(cache=True)(_step_core)
+    _target_core = njit(cache=True)(_target_core)
+    KERNEL = _step_core
+    TARGET = _target_core
+    KERNEL_R = njit(cache=True)(_step_r_core)
