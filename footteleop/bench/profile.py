@@ -1,9 +1,9 @@
 """Where the cycle's time goes: a per-stage breakdown and a pyinstrument profile.
 
 ``stage_breakdown`` wraps each stage object's ``step`` of one Pipeline (guard, signal, mapping,
-modes, command, trajectory, IK) in a perf_counter_ns timer and runs ``n`` unpaced cycles with a
-fresh sample every cycle (as ``cycle_unpaced_us``); the remainder of Pipeline.step is the
-pipeline's own bookkeeping. ``pyinstrument_text`` runs the same loop under pyinstrument
+modes, command, trajectory, IK) and ``Pipeline.account`` (the part after the joint command) in
+a perf_counter_ns timer and runs ``n`` unpaced cycles with a fresh sample every cycle (as
+``cycle_unpaced_us``); the remainder of Pipeline.step is command_step's own bookkeeping. ``pyinstrument_text`` runs the same loop under pyinstrument
 (statistical, 0.1 ms interval; install with the ``bench`` extra). ``mapping_step_us`` times
 ``Mapping.step`` alone, the default mapping beside ridge in the same run (the ratio is what a
 loaded machine does not change much).
@@ -37,10 +37,12 @@ def stage_breakdown(n: int = 20_000, warmup: int = 500) -> dict:
     F = forces_at(rec, 1.0 / DT, n + warmup)
     for k in range(warmup):
         _keep_engaged(pipe, pipe.step(F[k], k * DT))
-    sinks = {s: [] for s in STAGES}
+    sinks = {s: [] for s in STAGES + ("account",)}
     for s in STAGES:
         obj = getattr(pipe, s)
         obj.step = _timed(obj.step, sinks[s])      # instance attribute shadows the method
+    # the second half of the cycle, after the joint command (Pipeline.account)
+    pipe.account = _timed(pipe.account, sinks["account"])
     total = np.empty(n, dtype=np.int64)
     clock = time.perf_counter_ns
     for i in range(n):
@@ -51,17 +53,20 @@ def stage_breakdown(n: int = 20_000, warmup: int = 500) -> dict:
         _keep_engaged(pipe, o)
     for s in STAGES:
         del getattr(pipe, s).step
+    del pipe.account
     mean_cycle = total.mean() / 1e3
     out = {}
-    for s in STAGES:
+    for s in STAGES + ("account",):
         x = np.asarray(sinks[s], float) / 1e3
         per_cycle = x.sum() / n
         out[s] = {"mean_us": per_cycle, "median_us": float(np.median(x)) if x.size else 0.0,
                   "calls_per_cycle": x.size / n, "share": per_cycle / mean_cycle}
     rest = mean_cycle - sum(v["mean_us"] for v in out.values())
     out["pipeline (rest)"] = {"mean_us": rest, "share": rest / mean_cycle}
+    cmd = total - np.asarray(sinks["account"], dtype=np.int64)
     return {"stages": out, "cycle_mean_us": mean_cycle,
-            "cycle_median_us": float(np.median(total) / 1e3), "n": n, "input": label,
+            "cycle_median_us": float(np.median(total) / 1e3),
+            "command_path_median_us": float(np.median(cmd) / 1e3), "n": n, "input": label,
             "worst_cycles": worst_cycles(total, sinks), "mapping_step_us": mapping_step_us(n)}
 
 
@@ -132,7 +137,9 @@ def pyinstrument_text(n: int = 20_000, warmup: int = 500) -> str:
 def breakdown_lines(b: dict) -> list[str]:
     rows = sorted(b["stages"].items(), key=lambda kv: -kv[1]["mean_us"])
     out = [f"per-stage time, {b['n']:,} unpaced cycles, fresh sample every cycle ({b['input']}):",
-           f"  cycle mean {b['cycle_mean_us']:.1f} us, median {b['cycle_median_us']:.1f} us"]
+           f"  cycle mean {b['cycle_mean_us']:.1f} us, median {b['cycle_median_us']:.1f} us; "
+           f"sample -> joint command (all but account) median "
+           f"{b.get('command_path_median_us', float('nan')):.1f} us"]
     for name, v in rows:
         med = f", median {v['median_us']:.1f} us/call" if "median_us" in v else ""
         out.append(f"  {name:<16} {v['mean_us']:7.1f} us/cycle  {100 * v['share']:5.1f} %{med}")
