@@ -251,3 +251,24 @@ def test_command_step_then_account_equals_step(rec, scene):
     assert same == {k: v for k, v in rb.items() if k not in timing}
     assert ra["driving_cycles"] > 1000
     assert a.mapping_shifts == b.mapping_shifts
+
+
+def test_no_import_inside_the_cycles(rec, scene):
+    """After setup, cycles import nothing (a first import inside a cycle stalls it for
+    milliseconds: daqp ~5 ms): the solver, the compiled kernels and the stages are all loaded
+    by the constructors. Drives both IK forms (a far target makes the step box bind)."""
+    import sys
+
+    r1 = rec.select(block="diagonal")
+    t = np.asarray(r1.t, float)[:600]
+    F = np.asarray(r1.forces, float)[:600]
+    p = Pipeline.from_recording(rec, scene=scene)
+    before = set(sys.modules)
+    for k in range(len(t)):
+        o = p.step(F[k], float(t[k]))
+        if o.reason in ("disengaged", "input_loss"):
+            p.engage()
+    ik = p.ik.ik
+    ik.step(ik.q_home, ik.home_rcm() + np.array([0.5, 0.3, 0.05, 1.0]))    # the reference form
+    assert ik.kernel_fallbacks >= 1
+    assert set(sys.modules) - before == set()

@@ -101,6 +101,11 @@ class CollisionLimit:
         self.contacts: list = []
         self.active = self.projected = self.infeasible = 0
         self._eye = np.eye(self.bodies.arm.model.nv)
+        # the QP solver, imported here: an import inside the first cycle where a row bites would
+        # stall that cycle (~5 ms here)
+        import daqp
+
+        self._daqp = daqp
 
     @staticmethod
     def _reach(bodies) -> np.ndarray:
@@ -249,8 +254,7 @@ class CollisionLimit:
         G, h = self.compute_qp_inequalities(ik.data)
         if (G @ dq <= h + 1e-12).all():
             return dq, False
-        import daqp  # only when a row bites
-
+        daqp = self._daqp
         self.projected += 1
         vs = ik.v_step
         hi = np.maximum(np.minimum(ik._ph, vs), -vs)
