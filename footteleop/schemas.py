@@ -90,6 +90,7 @@ SCENE = Table({
         "max_roll_step": _num(0.0, 1.0, lo_open=True, unit="rad per cycle"),
         "min_insertion": _num(0.0, 1.0, unit=_M),
         "shaft_reserve": _num(0.0, 1.0, unit=_M),
+        "use_kernel": Bool(),
     }),
     "trajectory": Table({
         "dt": _num(0.0, 0.1, lo_open=True, unit="s"),

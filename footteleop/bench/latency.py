@@ -222,7 +222,9 @@ def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4,
     row = {**summarize(samples).as_dict(), "input": label, "sample_rate_hz": 1.0 / DT,
            "paced_hz": 1.0 / DT if paced else None, "driving_fraction": driving / n,
            "joint_limit_violations": int(pipe.joint_limit_violations), "realtime": granted,
-           "work_us": summarize(work).as_dict(), "work_over_period": int((work > DT * 1e9).sum())}
+           "work_us": summarize(work).as_dict(), "work_over_period": int((work > DT * 1e9).sum()),
+           # IK steps the compiled kernel handed to the NumPy form (a binding step box)
+           "ik_reference_steps": int(pipe.ik.ik.kernel_fallbacks)}
     if rate is not None:
         row["wake_late_us"] = summarize(late).as_dict()
         row["overruns"] = rate.overruns
@@ -273,7 +275,9 @@ def bench_scene(n: int, paced: bool = True, warmup: int = 500, realtime: bool = 
     row = {**summarize(samples).as_dict(), "arms": [pipe.arm.name] + [h.name for h in arms],
            "input": label, "hands": "ScriptedHands (suturing pattern)",
            "paced_hz": 1.0 / DT if paced else None, "realtime": granted,
-           "work_us": summarize(work).as_dict(), "work_over_period": int((work > DT * 1e9).sum())}
+           "work_us": summarize(work).as_dict(), "work_over_period": int((work > DT * 1e9).sum()),
+           "ik_reference_steps": [int(pipe.ik.ik.kernel_fallbacks)]
+           + [int(h.ik.kernel_fallbacks) for h in arms]}
     if rate is not None:
         row["overruns"] = rate.overruns
         row.update(_misses(samples, None))

@@ -75,6 +75,7 @@ DEFAULTS = {
     "manipulability_stop": 0.05, "min_scale": 0.1,
     "posture_gain": 2.0, "limit_gain": 5.0, "limit_zone": math.radians(10.0), "range_gain": 0.0,
     "max_tip_step": 0.002, "max_roll_step": 0.01, "min_insertion": 0.01, "shaft_reserve": 0.05,
+    "use_kernel": True,
 }
 
 
@@ -202,7 +203,7 @@ class RcmIK:
         from .kernel import KERNEL, KERNEL_R, TARGET_PARAMS
 
         self.kernel_fallbacks = 0
-        on = p.get("use_kernel", True)
+        on = bool(p["use_kernel"])
         self._kernel = KERNEL if on else None
         self._kernel_r = KERNEL_R if on else None
         box, fl = self.rcm_limits is not None, self._floor is not None
