@@ -38,16 +38,18 @@ class HandArm:
         self.q = np.array(arm.q_home, dtype=float)
         self.r = self.r_home.copy()
         self._target = self.r_home.copy()
+        self._rest = [0.0] * 4                 # target velocity: arrive at rest
         self.rcm_error = 0.0
         self.tip_error = 0.0
 
     def step(self, offset) -> np.ndarray:
         """One cycle toward ``r_home + offset`` (4,); returns q (the arm's own array)."""
         np.add(self.r_home, offset, out=self._target)
-        # a non-finite target makes the smoother hold its last output (it counts the cycle)
-        p, _, _ = self.smoother.step(self._target)
+        # a non-finite target makes the smoother hold its last output (it counts the cycle);
+        # lists in and out (Smoother.step_lists): no array round trip at 1 kHz
+        p = self.smoother.step_lists(self._target.tolist(), self._rest)[0]
         self.r[:] = p
-        res = self.ik.step(self.q, p)
+        res = self.ik.step(self.q, self.r)
         self.q[:] = res.q
         self.rcm_error = res.rcm_error
         self.tip_error = res.tip_error
