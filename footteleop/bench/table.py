@@ -267,6 +267,8 @@ LATENCY_MD = [  # (row, label, goal names)
     ("cycle_no_rt_us", "the same, without the realtime setup (gc, CPU pin, SCHED_FIFO)", ()),
     ("scene_cycle_us", "three arms in one cycle, 1 kHz paced", ("scene_p99",)),
     ("viewer_scene_cycle_us", "three arms, 1 kHz paced, viewer process on", ("viewer_misses", "viewer_p999")),
+    ("viewer_spin_us", "... the same loop with the arms replaced by a busy-wait as long as its median "
+                       "whole cycle: what the machine alone causes", ()),
     ("ik_us", "our RCM IK step", ("ik_vs_pink",)),
     ("peer_pink_us", "Pink + daqp, same targets and limits", ()),
     ("ik_collision_us", "IK step with collision avoidance (beside `ik_plain_us`, same run)", ("ik_collision",)),
@@ -313,6 +315,10 @@ def results_markdown(lat: dict, acc: dict) -> list[str]:
             if r.get("deadline_miss_fraction") is not None:
                 extra += (f"; deadline misses {r['deadline_misses']:,} of {r['n']:,}"
                           f" ({_pct(100 * r['deadline_miss_fraction'])} %)")
+            w = r.get("work_us")
+            if isinstance(w, dict) and w.get("median") is not None and name != "viewer_spin_us":
+                extra += (f"; whole cycle with the accounting after the commands "
+                          f"{_us(w['median'])} / p99 {_us(w['p99'])}")
             out.append(f"| {label} (`{name}`) | {_us(r['median'])} | {_us(r['p99'])}{extra} | {_us(r['max'])} "
                        f"| {text} | {met} |")
         else:
