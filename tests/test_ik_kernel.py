@@ -34,7 +34,7 @@ def _same(a, b):
 
 def test_kernel_is_used_and_warmed_up(scene):
     fast, ref = _pair(scene)
-    assert fast._kernel is KERNEL and ref._kernel is None
+    assert fast._compiled is not None and ref._compiled is None
     assert fast.kernel_fallbacks == 0          # the warm-up step is not counted
 
 
@@ -111,7 +111,7 @@ def test_kernel_target_equals_the_clamped_pose(scene, box):
     moved = 0
     for _ in range(2000):
         r = rng.uniform(lim[:, 0] - 0.3 * np.ptp(lim, axis=1), lim[:, 1] + 0.3 * np.ptp(lim, axis=1))
-        TARGET(r, ik._ktp, Rt, tt)
+        TARGET(r, ik._compiled.tp, Rt, tt)
         R0, t0 = ik._target_floats(r)
         np.testing.assert_allclose(Rt, R0, atol=1e-15, rtol=0)
         np.testing.assert_allclose(tt, t0, atol=1e-15, rtol=0)

@@ -197,49 +197,14 @@ class RcmIK:
         self._kernel_setup(p)
 
     def _kernel_setup(self, p) -> None:
-        """The compiled step's parameters (footteleop/ik/kernel.py) and its warm-up: one step at
-        home, so numba compiles (or loads its cache) here, never inside a control cycle.
-        ``use_kernel = false`` in [ik] (or no numba) keeps the reference form."""
-        from .kernel import KERNEL, KERNEL_R, TARGET_PARAMS
+        """The compiled step (footteleop/ik/compiled.py), warmed up here so numba never
+        compiles inside a control cycle; ``[ik] use_kernel = false`` (or no numba): None, the
+        reference form."""
+        from .compiled import CompiledStep
 
-        self.kernel_fallbacks = 0
-        on = bool(p["use_kernel"])
-        self._kernel = KERNEL if on else None
-        self._kernel_r = KERNEL_R if on else None
-        box, fl = self.rcm_limits is not None, self._floor is not None
-        lo = self._r_lo if box else (0.0,) * 4
-        hi = self._r_hi if box else (0.0,) * 4
-        tvals = dict(zip(TARGET_PARAMS, (float(box), *lo, *hi, float(fl),
-                                         *(self._floor if fl else (0.0, 0.0, 0.0)),
-                                         self._ins_lo, self._ins_hi)))
-        flat = [v for row in self.rcm._flat for v in row]
-        self._ktp = np.array([tvals[k] for k in TARGET_PARAMS] + flat + list(self._c), float)
-        self._kr_in = np.zeros(4)
-        self._kRt, self._ktt = np.zeros(9), np.zeros(3)
-        vals = {"cx": self._c[0], "cy": self._c[1], "cz": self._c[2], "wr": self._wr,
-                "wl": self._wl, "L3": self._L3, "manip_home": self.manip_home,
-                "m_slow": self._m_slow, "m_stop": self._m_stop, "s_min": self._s_min,
-                "lam0": self._lam0, "lams": self._lams, "tip_max": self._tip_max,
-                "roll_max": self._roll_max, "kp": self._kp, "kl_z": self._kl_z,
-                "zone": self._zone, "kr": self._kr}
-        from .kernel import CONST_ROWS, PARAMS
-
-        self._kprm = np.array([vals[k] for k in PARAMS], float)
-        names = {"q_hi": "q_hi", "q_lo": "q_lo", "q_home": "q_home", "v_step": "v_step",
-                 "range_c": "_range_c", "g_home": "_g_home"}
-        K = self._kconst = np.ascontiguousarray(
-            np.stack([getattr(self, names[k]) for k in CONST_ROWS]), float)
-        # the solver's own arrays become rows of K: a change made in place (e.g. a narrowed
-        # soft box) reaches both forms
-        for i, k in enumerate(CONST_ROWS):
-            setattr(self, names[k], K[i])
-        self._kdq = np.zeros(self.nq)
-        self._kout = np.zeros(8)
-        if self._kernel is not None:
-            R, t = self.rcm.pose_floats(*self.home_rcm().tolist())
-            self._step(self.q_home.copy(), R, t)
-            self._step_r(self.q_home.copy(), self.home_rcm())
-            self.kernel_fallbacks = 0
+        self.kernel_fallbacks = 0        # steps the kernel handed back to the reference form
+        on = bool(p["use_kernel"]) and CompiledStep.available
+        self._compiled = CompiledStep(self, IKResult) if on else None
 
     def _manipulability(self, q) -> float:
         """sqrt(det(Js Js^T)), Js the tip Jacobian with angular rows times ``singular_length``."""
@@ -284,40 +249,11 @@ class RcmIK:
         """One cycle from q toward ``target``: RCM coordinates r (4,) or a tool pose (pin.SE3)."""
         if isinstance(target, pin.SE3):
             Rt, tt = tuple(target.rotation.ravel().tolist()), tuple(target.translation.tolist())
-        elif self._kernel is not None:       # target and step in one compiled call
-            return self._step_r(np.ascontiguousarray(q, float), target)
+        elif self._compiled is not None:     # target and step in one compiled call
+            return self._compiled.step_r(np.ascontiguousarray(q, float), target)
         else:
             Rt, tt = self._target_floats(target)
         return self._step(np.ascontiguousarray(q, float), Rt, tt)
-
-    def _step_r(self, q, r) -> IKResult:
-        """``_step(q, *_target_floats(r))`` with the target computed inside the kernel
-        (kernel.KERNEL_R); the reference form on the same fallbacks as ``_step``."""
-        rb = self._kr_in
-        rb[:] = r
-        m, d, f = self.model, self.data, self.frame
-        pin.computeJointJacobians(m, d, q)
-        H = pin.updateFramePlacement(m, d, f).homogeneous
-        J = pin.getFrameJacobian(m, d, f, pin.LOCAL)
-        o, Rt, tt = self._kout, self._kRt, self._ktt
-        self._kernel_r(J, H, rb, self._ktp, q, self._kprm, self._kconst, self._Hb, self._U,
-                       self._kdq, o, Rt, tt)
-        return self._finish(q, o, Rt, tt)
-
-    def _finish(self, q, o, Rt, tt) -> IKResult:
-        """The kernel's output -> IKResult, through the extra limits; the reference form when
-        the kernel flagged a binding box or a non-positive-definite level-1 matrix."""
-        rcm_err, tip_err, eroll, scale, manip, _, _, flag = o.tolist()
-        if flag != 0.0:
-            self.kernel_fallbacks += 1
-            return self._step_reference(q, tuple(Rt.tolist()), tuple(tt.tolist()))
-        dq = self._kdq.copy()
-        limited = False
-        if self.limit is not None:
-            dq, limited = self.limit.apply(self, q, dq)
-            if limited and self._why is not None:
-                self._why["collision"] = True
-        return IKResult(q + dq, dq, rcm_err, tip_err, scale, limited, manip, eroll)
 
     def _solve(self, Hb, HbT, e5, mu2):
         """Levels 1-3 (module docstring) for the columns in Hb = [J_w; z] (7, k), HbT = Hb^T,
@@ -359,22 +295,11 @@ class RcmIK:
 
     def _step(self, q, Rt, tt) -> IKResult:
         """One step from q (nq,) to the target R* (row-major, 9 floats), t* (3 floats): the
-        kinematics, then the compiled arithmetic (footteleop/ik/kernel.py), then the extra
-        limits; the reference form when the kernel is missing, the step box binds or the level-1
+        kinematics, then the compiled arithmetic (footteleop/ik/compiled.py), then the extra
+        limits; the reference form when the kernel is off, the step box binds or the level-1
         matrix is not positive definite (the kernel says which)."""
-        kern = self._kernel
-        if kern is None:
-            return self._step_reference(q, Rt, tt)
-        m, d, f = self.model, self.data, self.frame
-        pin.computeJointJacobians(m, d, q)                 # forward kinematics included
-        H = pin.updateFramePlacement(m, d, f).homogeneous
-        J = pin.getFrameJacobian(m, d, f, pin.LOCAL)
-        o = self._kout
-        kern(J, H, Rt, tt, q, self._kprm, self._kconst, self._Hb, self._U, self._kdq, o)
-        if o[7] != 0.0:
-            self.kernel_fallbacks += 1
-            return self._step_reference(q, Rt, tt)
-        return self._finish(q, o, Rt, tt)
+        c = self._compiled
+        return self._step_reference(q, Rt, tt) if c is None else c.step(q, Rt, tt)
 
     def _step_reference(self, q, Rt, tt) -> IKResult:
         """``_step`` in its reference form: the same equations on NumPy buffers.
