@@ -117,3 +117,27 @@ def test_kernel_target_equals_the_clamped_pose(scene, box):
         np.testing.assert_allclose(tt, t0, atol=1e-15, rtol=0)
         moved += not np.allclose(t0, ik.rcm.pose_floats(*r.tolist())[1])
     assert moved > 200          # the clamps acted on many of them
+
+
+def test_set_rcm_limits_reaches_both_forms(scene):
+    """A narrowed box after construction clamps the compiled step's target as the reference's."""
+    from footteleop.errors import ConfigError
+
+    fast, ref = _pair(scene)
+    lim = np.asarray(scene.rcm_limits, float).copy()
+    lim[3] = (-0.1, 0.1)                           # roll +-5.7 deg
+    for ik in (fast, ref):
+        ik.set_rcm_limits(lim)
+    r = fast.home_rcm() + np.array([0.0, 0.0, 0.0, 0.5])
+    R0, _ = fast._target_floats(r)
+    assert not np.allclose(R0, fast.rcm.pose_floats(*r.tolist())[0])     # clamped
+    q = fast.q_home.copy()
+    for _ in range(300):
+        a, b = fast.step(q, r), ref.step(q, r)
+        _same(a, b)
+        q = a.q
+    with pytest.raises(ConfigError):
+        fast.set_rcm_limits(lim[:3])
+    plain = RcmIK(scene.arm("foot"), 1e-3, config=scene.ik)
+    with pytest.raises(ConfigError):
+        plain.set_rcm_limits(lim)

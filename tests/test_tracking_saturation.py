@@ -41,8 +41,9 @@ def restricted(parts, saturation=True, windup=False):
     dev, scene, model = parts
     p = Pipeline(model, device=dev, scene=scene, sample_hz=1000.0)
     ik = p.ik.ik
-    ik._r_lo = ik._r_lo[:3] + (-ROLL_REACH,)
-    ik._r_hi = ik._r_hi[:3] + (ROLL_REACH,)
+    lim = ik.rcm_limits.copy()
+    lim[3] = (-ROLL_REACH, ROLL_REACH)
+    ik.set_rcm_limits(lim)
     p.saturation.enabled = saturation
     p.windup.enabled = windup
     return p

@@ -35,14 +35,7 @@ class CompiledStep:
     def __init__(self, ik, result):
         self.ik = ik
         self._result = result
-        box, fl = ik.rcm_limits is not None, ik._floor is not None
-        lo = ik._r_lo if box else (0.0,) * 4
-        hi = ik._r_hi if box else (0.0,) * 4
-        tvals = dict(zip(TARGET_PARAMS, (float(box), *lo, *hi, float(fl),
-                                         *(ik._floor if fl else (0.0, 0.0, 0.0)),
-                                         ik._ins_lo, ik._ins_hi)))
-        flat = [v for row in ik.rcm._flat for v in row]
-        self.tp = np.array([tvals[k] for k in TARGET_PARAMS] + flat + list(ik._c), float)
+        self.tp = self._target_params()
         vals = {"cx": ik._c[0], "cy": ik._c[1], "cz": ik._c[2], "wr": ik._wr, "wl": ik._wl,
                 "L3": ik._L3, "manip_home": ik.manip_home, "m_slow": ik._m_slow,
                 "m_stop": ik._m_stop, "s_min": ik._s_min, "lam0": ik._lam0, "lams": ik._lams,
@@ -63,6 +56,22 @@ class CompiledStep:
         self.step(ik.q_home.copy(), R, t)
         self.step_r(ik.q_home.copy(), home)
         ik.kernel_fallbacks = 0
+
+    def _target_params(self) -> np.ndarray:
+        """TARGET_PARAMS (the solver's target clamp), then RcmFrame's constants, the trocar."""
+        ik = self.ik
+        box, fl = ik.rcm_limits is not None, ik._floor is not None
+        lo = ik._r_lo if box else (0.0,) * 4
+        hi = ik._r_hi if box else (0.0,) * 4
+        tvals = dict(zip(TARGET_PARAMS, (float(box), *lo, *hi, float(fl),
+                                         *(ik._floor if fl else (0.0, 0.0, 0.0)),
+                                         ik._ins_lo, ik._ins_hi)))
+        flat = [v for row in ik.rcm._flat for v in row]
+        return np.array([tvals[k] for k in TARGET_PARAMS] + flat + list(ik._c), float)
+
+    def refresh_target(self) -> None:
+        """Re-read the solver's target clamp (after ``RcmIK.set_rcm_limits``)."""
+        self.tp[:] = self._target_params()
 
     def _kinematics(self, q):
         ik = self.ik

@@ -66,6 +66,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from ..errors import ConfigError
 from .rcm import RcmFrame
 
 DEFAULTS = {
@@ -238,6 +239,22 @@ class RcmIK:
         # and tip rows coincide and the task is singular; beyond it the RCM is off the shaft)
         ins = self._ins_lo if ins < self._ins_lo else self._ins_hi if ins > self._ins_hi else ins
         return self.rcm.pose_floats(pan, tilt, ins, roll)
+
+    def set_rcm_limits(self, rcm_limits) -> None:
+        """Replace the target clamp's box (4, 2) (pan, tilt rad, insertion m, roll rad; lo, hi)
+        of an IK built with one; both forms of the step use the new box from the next step."""
+        if self.rcm_limits is None:
+            raise ConfigError("set_rcm_limits: this IK was built without rcm_limits; pass them "
+                              "to RcmIK(...)")
+        lim = np.asarray(rcm_limits, float)
+        if lim.shape != (4, 2) or not np.isfinite(lim).all() or (lim[:, 0] > lim[:, 1]).any():
+            raise ConfigError(f"set_rcm_limits: expected finite (4, 2) [lo, hi] rows with lo <= "
+                              f"hi, got {lim.tolist()}")
+        self.rcm_limits = lim
+        self._r_lo = tuple(lim[:, 0].tolist())
+        self._r_hi = tuple(lim[:, 1].tolist())
+        if self._compiled is not None:
+            self._compiled.refresh_target()
 
     def home_rcm(self) -> np.ndarray:
         """r at q_home: (0, 0, home insertion, 0)."""
