@@ -233,15 +233,18 @@ def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4,
 
 
 def bench_scene(n: int, paced: bool = True, warmup: int = 500, realtime: bool = True) -> dict:
-    """The three arms in one 1 kHz cycle: the foot Pipeline.step (fresh sample every cycle, as
-    ``bench_cycle``) + both hand arms (footteleop.demo.HandArm: Smoother + RcmIK each) on the
-    scripted suturing pattern (footteleop.hands.ScriptedHands), timed as one cycle."""
+    """The three arms in one 1 kHz cycle: the foot Pipeline.command_step (fresh sample every
+    cycle, as ``bench_cycle``) + both hand arms (footteleop.demo.HandArm: Smoother + RcmIK each)
+    on the scripted suturing pattern (footteleop.hands.ScriptedHands), timed to the three
+    commands out; then, as the demo's loop, the hands' poses into the foot IK's collision world,
+    the hands' clearance report and the foot's ``account`` (``work_us``)."""
     from footteleop.demo.hand_arm import HandArm
     from footteleop.hands import ScriptedHands
 
     pipe, rec, label = make_pipeline(1.0 / DT)
     hands = ScriptedHands()
     arms = [HandArm(pipe.scene.arm(a), pipe.scene, DT) for a in hands.arms]
+    world = pipe.collision.world if pipe.collision is not None else None
     F = forces_at(rec, 1.0 / DT, n + warmup)
     zero = np.zeros(4)
     samples = np.empty(n, dtype=np.int64)
@@ -264,6 +267,10 @@ def bench_scene(n: int, paced: bool = True, warmup: int = 500, realtime: bool = 
             for h in arms:
                 h.step(poses.get(h.name, zero))
             t1 = clock()                     # the three joint commands are out
+            if world is not None:            # as the demo: hands into the collision world
+                for h in arms:
+                    world.update(h.name, h.q, t)
+                pipe.clearance.observe()
             pipe.account()
             t2 = clock()
             _keep_engaged(pipe, o)

@@ -45,6 +45,7 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
     zero = np.zeros(4)
     foot = pipe.arm
     fk = foot.model.createData()
+    world = pipe.collision.world if pipe.collision is not None else None
     server = vp = None
     notices: list[str] = []
     try:
@@ -99,6 +100,12 @@ def bench_viewer_scene(n: int, warmup: int = 500, publish_hz: float = 60.0,
                         if timed:
                             trace.mark(j + 1, ns())
                     t_cmd = ns()                       # the three joint commands are out
+                    # as the demo's loop: the hands' poses into the foot IK's collision world,
+                    # the hands' clearance report, then the foot's accounting
+                    if world is not None:
+                        for h in arms:
+                            world.update(h.name, h.q, t)
+                        pipe.clearance.observe()
                     pipe.account()
                     if timed:
                         trace.mark(len(arms) + 1, ns())

@@ -250,10 +250,13 @@ class ThirdHand:
                     a = perf()
                     q = h.step(poses.get(h.name, zero))
                     st.record(k, h.rcm_error, h.tip_error, q, perf() - a)
-                    if world is not None:
-                        world.update(h.name, q, t)
                     trace.mark(j + 1, ns())
-                a = perf()                        # the three commands are out
+                # the three commands are out; the hands' new poses are for the foot IK's next
+                # collision rows, so the world moves after the commands
+                if world is not None:
+                    for h, _, _ in hands:
+                        world.update(h.name, h.q, t)
+                a = perf()
                 pipe.account()                    # the foot's tracking, clamps, counters
                 foot_s = c1 - c0 + perf() - a
                 if i >= 0 and o.reason in REENGAGE:
