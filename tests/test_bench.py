@@ -157,7 +157,7 @@ def test_cli_latency_quick_writes_sane_json(tmp_path, capsys):
     assert vs["viewer"]["errors"] == 0 and not vs["viewer"]["dead"]
     sp = rows["viewer_spin_us"]                      # the busy-wait twin: same loop, no arms
     assert sp["input"].startswith("busy-wait") and sp["viewer"]["published"] > 0
-    assert sp["median"] == pytest.approx(vs["work_us"]["median"], rel=0.25, abs=50.0)
+    assert sp["median"] == pytest.approx(min(vs["work_us"]["median"], 800.0), rel=0.25, abs=50.0)
     for key in ("onset_ms", "added_delay_ms", "rest_jitter"):
         assert all(math.isfinite(rows[key][s]) for s in ("ours", "paper")), key
     # a 50 Hz step cannot show up at the tip before the step sample, nor after the 3 s hold;

@@ -11,7 +11,8 @@ Rows (each a Summary of perf_counter_ns samples, or ``{"error": ...}`` if a stag
 - ``viewer_scene_cycle_us``: the three arms with the viewer process on, paced, with deadline
   misses and the worst cycle's stages (bench/viewer_row.py).
 - ``viewer_spin_us``: its calibration twin, the arms' work replaced by a busy-wait as long as
-  that row's median cycle (``work_us``): the misses this VM causes by itself for such a loop.
+  that row's median cycle (``work_us``; at most 0.8 of the period): the misses this VM causes
+  by itself for such a loop.
 - ``ik_us`` / ``peer_pink_us``: one IK step, ours and Pink's (daqp), same targets, same limits.
 - ``onset_ms`` / ``added_delay_ms`` / ``rest_jitter`` / ``tracking``: ours vs the paper's
   moving average of 9 at 50 Hz (bench/step.py).
@@ -301,6 +302,9 @@ def _row(fn, *args) -> dict:
                 "where": traceback.format_exc(limit=-2).strip().splitlines()[-3:]}
 
 
+#: the busy-wait twin's length at most this fraction of the period
+SPIN_CAP = 0.8
+
 #: samples of the floor measured right before each wall-clock row (~40-80 ms)
 FLOOR_BESIDE_N = 3000
 
@@ -340,9 +344,13 @@ def run_latency(quick: bool = False, progress=None) -> dict:
     say("viewer_scene_cycle_us (viewer process on, three arms, paced)")
     rows["viewer_scene_cycle_us"] = _timed_row(bench_viewer_scene, n_of("viewer", quick))
     say("viewer_spin_us (the same loop, the arms replaced by a busy-wait: the VM's own misses)")
+    # as long as the viewer row's median whole cycle, but inside the period: a busy-wait
+    # longer than the period misses every deadline by construction and says nothing of the VM
     spin = (rows["viewer_scene_cycle_us"].get("work_us") or {}).get("median")
+    if spin:
+        spin = min(float(spin), SPIN_CAP * DT * 1e6)
     rows["viewer_spin_us"] = (_row(bench_viewer_scene, n_of("viewer", quick), 500, 60.0, True,
-                                   True, float(spin)) if spin else
+                                   True, spin) if spin else
                               {"error": "no viewer_scene_cycle_us median to spin for"})
     say("ik_us / peer_pink_us")
     pair = _row(bench_ik_pair, n_of("ik", quick))
