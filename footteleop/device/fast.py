@@ -306,7 +306,7 @@ class SingleSample:
                                 _GN_ITER, self._gn_geo)
         if not ok:
             return self._numerical_fallback(x, y, phi, L)  # (near) singular: let LAPACK decide
-        return x, y, phi, res, [tuple(r) for r in self._gn_geo.tolist()]
+        return x, y, phi, res, self._gn_geo.tolist()
 
     def _gauss_newton_reference(self, x, y, phi, L):
         """kinematics.forward_numerical on floats: damped Gauss-Newton, same damping/tolerance/cap.

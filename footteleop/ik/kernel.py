@@ -39,6 +39,37 @@ PARAMS = ("cx", "cy", "cz", "wr", "wl", "L3", "manip_home", "m_slow", "m_stop", 
 CONST_ROWS = ("q_hi", "q_lo", "q_home", "v_step", "range_c", "g_home")
 
 
+def _gram(X, m, G):
+    """G (m, m) = X[:m] X[:m]^T, both triangles (the same products either way)."""
+    n = X.shape[1]
+    for i in range(m):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(n):
+                s += X[i, k] * X[j, k]
+            G[i, j] = s
+            G[j, i] = s
+
+
+def _cholesky(A, m, shift, L):
+    """Lower Cholesky factor L of A[:m, :m] + shift I; False (L partial) if that is not positive
+    definite in floating point."""
+    for j in range(m):
+        s = A[j, j] + shift
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, m):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    return True
+
+
 def _step_core(J, H, Rt, tt, q, prm, K, Hb, U, dq, out):
     """One step's arithmetic (module docstring). J (6, n) LOCAL Jacobian, H (4, 4) tool placement,
     Rt (9,) target rotation row-major, tt (3,) target tip, q (n,), prm (PARAMS), K (6, n)
@@ -68,28 +99,14 @@ def _step_core(J, H, Rt, tt, q, prm, K, Hb, U, dq, out):
 
     # manipulability: product of the Cholesky diagonal of J J^T (6x6), times L^3, / home
     G = np.empty((6, 6))
-    for i in range(6):
-        for j in range(i + 1):
-            s = 0.0
-            for k in range(n):
-                s += J[i, k] * J[j, k]
-            G[i, j] = s
+    _gram(J, 6, G)
+    Lm = np.empty((6, 6))
     manip = prm[5] / prm[6]
-    for j in range(6):
-        s = G[j, j]
-        for k in range(j):
-            s -= G[j, k] * G[j, k]
-        if not s > 0.0:
-            manip = 0.0
-            break
-        d = math.sqrt(s)
-        G[j, j] = d
-        manip *= d
-        for i in range(j + 1, 6):
-            s = G[i, j]
-            for k in range(j):
-                s -= G[i, k] * G[j, k]
-            G[i, j] = s / d
+    if _cholesky(G, 6, 0.0, Lm):
+        for j in range(6):
+            manip *= Lm[j, j]
+    else:
+        manip = 0.0
     if manip >= prm[7]:
         scale, mu2 = 1.0, prm[10]
     else:
@@ -134,28 +151,11 @@ def _step_core(J, H, Rt, tt, q, prm, K, Hb, U, dq, out):
 
     # P = Hb Hb^T (7x7, symmetric); A = P[:5, :5] + mu2 I; B = [e1, P[:5, 5], P[:5, 6]]
     P = np.empty((7, 7))
-    for i in range(7):
-        for j in range(i + 1):
-            s = 0.0
-            for k in range(n):
-                s += Hb[i, k] * Hb[j, k]
-            P[i, j] = s
-            P[j, i] = s
+    _gram(Hb, 7, P)
     L = np.empty((5, 5))
-    for j in range(5):
-        s = P[j, j] + mu2
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            out[7] = 2.0
-            return
-        d = math.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, 5):
-            s = P[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
+    if not _cholesky(P, 5, mu2, L):
+        out[7] = 2.0
+        return
     X = np.empty((5, 3))
     for c in range(3):
         for i in range(5):                      # forward: L y = b
@@ -248,6 +248,8 @@ def _step_r_core(J, H, r, tp, q, prm, K, Hb, U, dq, out, Rt, tt):
 if njit is None:
     KERNEL = KERNEL_R = TARGET = None
 else:
+    _gram = njit(cache=True)(_gram)
+    _cholesky = njit(cache=True)(_cholesky)
     _step_core = njit(cache=True)(_step_core)
     _target_core = njit(cache=True)(_target_core)
     KERNEL = _step_core

@@ -152,7 +152,6 @@ class Pipeline:
         self._lock = threading.Lock()
         self._snap: dict | None = None
         self._pending = None           # the cycle command_step began and account has not ended
-        self.command_s = 0.0           # s, the last command_step (sample in -> command out)
         self.last_stage_error = ""
         n = len(self.arm.q_home)
         self.out = CycleOutput(0.0, self.ik.q, self.ik.dq, self.command.out.position,
@@ -281,7 +280,6 @@ class Pipeline:
             out.ik_scale = res.scale
             self._snap = None
         self._pending = (c0, co, p, res, frozen, tripped, mstate)
-        self.command_s = time.perf_counter() - c0
         return out
 
     def account(self) -> None:
