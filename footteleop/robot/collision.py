@@ -33,6 +33,7 @@ import pinocchio as pin
 
 from .capsules import Capsule, arm_capsules
 from .distance import segment_box, segment_segment
+from .kernel import ENDPOINTS, chain_tables
 from .pairs import PairSet
 
 
@@ -86,9 +87,20 @@ class ArmBodies:
         self.t: float | None = None
         self.moved = 0.0        # m: cumulative bound on how far any axis point has moved
         self.moved_caps = [0.0] * K      # m: the same per capsule
-        self.update(arm.q_home)
+        # the compiled form (footteleop.robot.kernel) where the arm is a chain it handles
+        tables = chain_tables(arm.model) if ENDPOINTS is not None else None
+        self.compiled = tables is not None
+        if self.compiled:
+            self._chain, self._place = tables
+            self._jid = np.array(self.joint_l * 2, np.int64)           # endpoint -> joint id
+            self._Ro = np.zeros((arm.model.njoints, 9))
+            self._po = np.zeros((arm.model.njoints, 3))
+            self._mc = np.zeros(K)
+        self.update(arm.q_home)     # (compiles the kernel, or loads numba's cache, here)
         self.moved = 0.0
         self.moved_caps = [0.0] * K
+        if self.compiled:
+            self._mc[:] = 0.0
         self.VA[:] = 0.0
         self.VB[:] = 0.0
 
@@ -105,8 +117,23 @@ class ArmBodies:
         return P[:K], P[K:]
 
     def update(self, q, t: float | None = None) -> None:
-        """Move the arm to q (rad): forward kinematics on the arm's own data; with ``t`` (s) the
-        endpoint velocities are the finite difference to the previous update."""
+        """Move the arm to q (rad); with ``t`` (s) the endpoint velocities are the finite
+        difference to the previous update. The compiled form where the arm allows it
+        (``compiled``), else :meth:`_update_reference`; the same figures to 1e-12 m."""
+        if not self.compiled:
+            self._update_reference(q, t)
+            return
+        q = np.asarray(q, float)
+        inv = 1.0 / (t - self.t) if t is not None and self.t is not None and t > self.t else 0.0
+        self.moved += ENDPOINTS(q, self._chain, self._place, self._L, self._jid, self._P,
+                                self._V, self._mc, inv, self._Ro, self._po)
+        self.moved_caps = self._mc.tolist()
+        self.t = t
+        self._lists()
+
+    def _update_reference(self, q, t: float | None = None) -> None:
+        """The reference form: Pinocchio's forward kinematics on the arm's own data, the
+        endpoints and the motion bounds in NumPy."""
         pin.forwardKinematics(self.arm.model, self.data, np.asarray(q, float))
         P = self.points(self.data)
         D = P - self._P
@@ -118,11 +145,17 @@ class ArmBodies:
         e = np.sqrt((D * D).sum(axis=1))
         m = np.maximum(e[:K], e[K:])
         self.moved_caps = [x + y for x, y in zip(self.moved_caps, m.tolist())]
+        if self.compiled:
+            self._mc[:] = self.moved_caps
         self.moved += float(m.max())
         self._P[:] = P
         self.t = t
+        self._lists()
+
+    def _lists(self) -> None:
         # as lists for the float distance code (one conversion per update, not per pair)
-        Pl, Vl = P.tolist(), self._V.tolist()
+        K = len(self.caps)
+        Pl, Vl = self._P.tolist(), self._V.tolist()
         self.Al, self.Bl, self.VAl, self.VBl = Pl[:K], Pl[K:], Vl[:K], Vl[K:]
 
 
