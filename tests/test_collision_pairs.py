@@ -135,3 +135,46 @@ def test_ik_with_the_cache_steps_as_without_it(scene):
     assert np.array_equal(Qa, Qb)
     assert ca == cb and ma == mb and ma < 0.02   # below d_i the report is exact
     assert ea < 0.5 * eb
+
+
+def test_primed_bounds_first_update_elsewhere_and_a_cheap_first_report(scene):
+    """The bounds are primed at q_home in setup (CollisionLimit._prime): a run that starts far
+    from home still gets exactly the contacts and minima of the reference form, home's distances
+    never enter the run's minima, and the report's first query (and the first after reset_min)
+    evaluates a few pairs, not all of them (PairSet._seed)."""
+    w = CollisionWorld(scene)
+    foot = scene.arm("foot")
+    lim = CollisionLimit(w, "foot", 1e-3, influence_distance=0.15)
+    assert lim.pairs.evaluations == 0 and math.isinf(lim.pairs.run_min)
+    lim.observe()                                    # no update yet: nothing to report
+    assert math.isinf(lim.pairs.run_min)
+    data = foot.model.createData()
+    rng = np.random.default_rng(11)
+    lo, hi = foot.model.lowerPositionLimit, foot.model.upperPositionLimit
+    for trial in range(3):
+        # the first run starts at home (as the pipeline does), the others far from it (a jump
+        # the primed bounds must cover); then a short walk
+        jump = 0.0 if trial == 0 else 0.6
+        q = np.clip(foot.q_home + rng.uniform(-jump, jump, foot.q_home.size), lo, hi)
+        if trial:
+            lim.reset()
+        for k in range(40):
+            q = np.clip(q + 2e-3 * rng.standard_normal(q.size), lo, hi)
+            pin.forwardKinematics(foot.model, data, q)
+            e0 = lim.pairs.evaluations
+            cts = lim.update(q, data)
+            ref = [ct for row in _exact(lim, data) for ct in row if ct is not None]
+            assert [(c.body, c.other, c.d) for c in cts] == \
+                [(c.body, c.other, c.d) for c in ref if c.d < 0.15]
+            lim.observe()
+            if k == 0:
+                first = lim.pairs.evaluations - e0
+                m_arm = m_env = math.inf
+            m_arm = min([m_arm] + [c.d for c in ref if c.other not in ("table", "patient")])
+            m_env = min([m_env] + [c.d for c in ref if c.other in ("table", "patient")])
+            for got, true in ((lim.pairs.arm_min, m_arm), (lim.pairs.env_min, m_env)):
+                assert true <= got <= true + lim.pairs.tol + 1e-15
+        # a run that starts at home: its first cycle evaluates a few pairs, not all 215 (after
+        # a jump of 0.6 rad per joint the bounds are spent and about half are evaluated)
+        if trial == 0:
+            assert first < 0.1 * lim.pairs.n_pairs, (first, lim.pairs.n_pairs)

@@ -38,7 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", metavar="PATH", help="write a JSON summary to PATH")
     p.add_argument("--mapping", default=None, metavar="NAME",
                    help="subject-model method fitted on the recording's single1 block "
-                        "(kinematic, ica, ridge; default: ridge = ours)")
+                        "(kinematic, ica, ridge, combo, combo_prior or a plugin's name; "
+                        "default: combo = ours)")
     p.add_argument("--subject-model", default=None, metavar="PATH",
                    help="use a saved subject model (JSON) instead of fitting one")
     p.add_argument("--hands", default="scripted", metavar="SPEC",

@@ -95,6 +95,7 @@ class CollisionLimit:
         self._A = [0.0] * self.reach.shape[0]       # rad: sum over steps of |dq_i|
         self.moved_max = 0.0                         # m: A . max_k R[:, k]
         self._q_last = None
+        self._updated = False        # an update since _prime (observe needs one)
         self._data = None
         self._homs: dict = {}
         self._local = [(c.a.tolist(), c.b.tolist()) for c in self.bodies.caps]
@@ -106,6 +107,29 @@ class CollisionLimit:
         import daqp
 
         self._daqp = daqp
+        self._prime()
+
+    def _prime(self) -> None:
+        """Evaluate every pair once at the arm's q_home, in setup. Why: the pair bounds start
+        at -inf, so the first :meth:`update` evaluates all of them (the foot arm's 215 pairs:
+        1.1-2.8 ms, the first driving cycle's deadline miss in the demo's report, 23 Dec).
+        The bounds stay valid from here on: q_home becomes the last q, so the first update adds
+        |q - q_home| to the joints' motion whatever q the run starts at. The run's minima and
+        ``evaluations`` are put back (q_home need not be a state of the run), and
+        :meth:`observe` waits for a real update."""
+        import pinocchio as pin
+
+        m = self.bodies.arm.model
+        data = m.createData()
+        pin.forwardKinematics(m, data, np.asarray(self.bodies.arm.q_home, float))
+        ps = self.pairs
+        keep = (ps.arm_min, ps.arm_label, ps.env_min, ps.env_label, ps.evaluations)
+        self.update(self.bodies.arm.q_home, data)
+        ps.arm_min, ps.arm_label, ps.env_min, ps.env_label, ps.evaluations = keep
+        self.contacts = []
+        self._data = None
+        self._homs.clear()
+        self._updated = False
 
     @staticmethod
     def _reach(bodies) -> np.ndarray:
@@ -211,6 +235,7 @@ class CollisionLimit:
                 mm += a * r
             self.moved_max = mm
         self._q_last = qn
+        self._updated = True
         self.contacts = self.pairs.query(self._ends(data), self.moved_caps, self.d_i,
                                          track=False, moved_max=self.moved_max)
         return self.contacts
@@ -220,7 +245,7 @@ class CollisionLimit:
         d_i, else within ``report_tolerance`` above the true minimum (footteleop.robot.pairs).
         Outside the IK step: the rows need only the pairs inside d_i, the report the closest
         pair wherever it is."""
-        if self._q_last is not None:
+        if self._updated:
             self.pairs.query(self._ends_at, self.moved_caps, self.d_i, track=True,
                              moved_max=self.moved_max)
 

@@ -119,6 +119,10 @@ class PairSet:
             ta = te = threshold
         if not self.coherent:
             ta = te = math.inf
+        elif track and (ta == math.inf or te == math.inf):
+            moved = self._seed(ends, moved, S)
+            ta, te = self.arm_min - self.tol, self.env_min - self.tol
+            ta, te = (ta if ta > threshold else threshold), (te if te > threshold else threshold)
         st = self._state[track]
         fresh = st is None or ta > st[0] or te > st[1] or moved_max is None
         if not fresh and moved_max + ssum < st[3]:
@@ -166,6 +170,42 @@ class PairSet:
         # skip every row while moved_max + ssum < st[3] (M_i's increments <= moved_max's)
         self._state[track] = (ta, te, due, gdue + (moved_max if moved_max is not None else 0.0))
         return out
+
+    def _seed(self, ends, moved, S) -> list:
+        """A report's query with no minimum yet (the first, or after :meth:`reset_min`): per
+        kind without one, evaluate the pair of smallest lower bound, so that the query's
+        threshold starts at a real distance m_1 - tol instead of +inf (which evaluates every
+        pair: the foot arm's 215, ~2.4 ms in one cycle, 23 Dec). Nothing changes in what the
+        report is: a pair left out then has d >= lb >= m_1 - tol >= m_r - tol. Returns
+        ``moved`` as a list."""
+        if callable(moved):
+            moved = moved()
+        elif not isinstance(moved, list):
+            moved = [float(moved)] * len(self._base) if isinstance(moved, (int, float)) \
+                else list(moved)
+        need = {True: self.env_min == math.inf, False: self.arm_min == math.inf}
+        best = {True: (math.inf, None), False: (math.inf, None)}
+        for i in self._rows:
+            row, ex = self._base[i], self._ex[i]
+            for g, (c0, c1) in enumerate(self._groups):
+                box = c1 == self._ncol
+                if not need[box]:
+                    continue
+                off = moved[i] + S[g]
+                for c in range(c0, c1):
+                    if not ex[c] and (best[box][1] is None or row[c] - off < best[box][0]):
+                        best[box] = (row[c] - off, (i, g, c, off))
+        for box, (_, hit) in best.items():
+            if hit is not None:
+                i, g, c, off = hit
+                a, b = ends(i)
+                ct = self._pair(i, a, b, c)
+                self._base[i][c] = ct.d + off
+                c0, c1 = self._groups[g]
+                self._gmin[i][g] = min(self._base[i][c0:c1])
+                self.evaluations += 1
+                self._note(i, c, ct, box)
+        return moved
 
     def _note(self, i, c, ct, box: bool) -> None:
         if box:
