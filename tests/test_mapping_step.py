@@ -154,3 +154,18 @@ def test_kinematic_step_follows_home_and_falls_back_like_the_batch(rec):
     dev.pose_from_forces = refuse             # instance attribute: this device only
     np.testing.assert_allclose(_steps(m, F), np.array([m.transform(f)[0] for f in F]),
                                rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["kinematic", "ica", "ridge", "combo", "combo_prior"])
+def test_a_fitted_model_and_its_saved_copy_have_one_layout(rec, tmp_path, name):
+    """Every matrix of a fitted model has the memory order its JSON copy loads with (C): a
+    transposed (F-order) view takes another BLAS path in ``F @ W.T``, which on some CPUs differs
+    in the last bit, so the model a session fitted and the one it saved would step apart."""
+    m = fit_mapping(name, rec)
+    back = load_model(m.save(tmp_path / "m.json"))
+    for k, v in vars(m).items():
+        w = getattr(back, k, None)
+        if isinstance(v, np.ndarray) and v.ndim == 2 and isinstance(w, np.ndarray):
+            assert v.flags["C_CONTIGUOUS"] == w.flags["C_CONTIGUOUS"], (name, k)
+    F = rec.forces[::23]                 # physical forces (the kinematic model checks them)
+    np.testing.assert_array_equal(back.transform(F), m.transform(F))

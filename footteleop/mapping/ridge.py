@@ -65,7 +65,8 @@ def _targets(z: np.ndarray, cal, variant: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _solve(Z: np.ndarray, Y: np.ndarray, lam: float) -> np.ndarray:
     A = Z.T @ Z + lam * np.eye(Z.shape[1])
-    return np.linalg.solve(A, Z.T @ Y).T
+    # C order, as a saved model loads (combo.py's _ridge: the same for the same reason)
+    return np.ascontiguousarray(np.linalg.solve(A, Z.T @ Y).T)
 
 
 class RidgeMapping(Mapping):
