@@ -223,3 +223,35 @@ def test_cli_bad_output_folder_fails_before_running(tmp_path, capsys, monkeypatc
     monkeypatch.setattr(report, "latency", boom)
     assert main(["bench", "latency", "--json", str(tmp_path / "no" / "x.json")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_cycle_rows_interleave_in_rotating_blocks(monkeypatch):
+    """The foot-cycle variants run in rotating blocks (A B, B A, A B), each recording exactly
+    n cycles of its own Pipeline after its warm-ups, and say so in ``interleaved``."""
+    from footteleop.bench import cycle_row as C
+
+    calls = []
+    orig = C.CycleRun.run
+
+    def run(self, count, warm=None):
+        calls.append((self.label_name, count))
+        return orig(self, count, warm)
+
+    monkeypatch.setattr(C.CycleRun, "run", run)
+    monkeypatch.setattr(C, "BLOCK_WARMUP", 5)
+    orig_init = C.CycleRun.__init__
+
+    def init(self, n, paced, warmup=500, spin=5e-4, realtime=False, _o=orig_init):
+        _o(self, n, paced, 10, spin, realtime)
+        self.label_name = "paced" if paced else "unpaced"
+
+    monkeypatch.setattr(C.CycleRun, "__init__", init)
+    rows = C.bench_cycles_interleaved(60, {"a": dict(paced=True), "b": dict(paced=False)}, 3)
+    assert calls == [("paced", 20), ("unpaced", 20), ("unpaced", 20), ("paced", 20),
+                     ("paced", 20), ("unpaced", 20)]
+    for name, row in rows.items():
+        assert row["n"] == 60 and row["interleaved"]["blocks"] == 3
+        assert row["interleaved"]["with"] == ["a", "b"] and row["interleaved"]["block_warmup"] == 5
+        assert row["median"] <= row["p99"] <= row["max"]
+    assert rows["a"]["paced_hz"] == 1000.0 and rows["b"]["paced_hz"] is None
+    assert rows["a"]["deadline_misses"] >= 0 and "deadline_misses" not in rows["b"]

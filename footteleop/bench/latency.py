@@ -23,7 +23,9 @@ Rows (each a Summary of perf_counter_ns samples, or ``{"error": ...}`` if a stag
 The paced rows (``cycle_us``, ``scene_cycle_us``, ``viewer_scene_cycle_us``) run as a
 deadline-keeping loop (footteleop.teleop.realtime: gc frozen, pinned CPU, SCHED_FIFO where the
 OS allows; the row's ``realtime`` says what was granted); ``cycle_no_rt_us`` is the same loop
-without it, for the A/B.
+without it, for the A/B. The four foot-cycle rows (``cycle_us``, ``cycle_no_rt_us``,
+``cycle_spin_us``, ``cycle_unpaced_us``) run interleaved, in rotating blocks (bench/cycle_row.py;
+each row's ``interleaved`` says how), so that their ratios compare variants, not minutes.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import traceback
 import numpy as np
 import pinocchio as pin
 
+from .cycle_row import _misses, bench_cycle, bench_cycles_interleaved  # noqa: F401
 from .hil import bench_udp
 from .inputs import DT, _keep_engaged, forces_at, make_pipeline
 from .models import BenchArm, bench_arm, rcm_targets
@@ -148,15 +151,6 @@ def _closed_loop(step, arm: BenchArm, targets) -> dict:
             "within_limits": inside}
 
 
-def _misses(busy_ns: np.ndarray, late_ns: np.ndarray | None) -> dict:
-    """Deadline misses of a paced row: busy > period, or woke more than a period late."""
-    P = int(DT * 1e9)
-    miss = busy_ns > P
-    if late_ns is not None:
-        miss |= np.abs(late_ns) > P
-    return {"deadline_misses": int(miss.sum()), "deadline_miss_fraction": float(miss.mean())}
-
-
 def _rt(realtime: bool):
     from footteleop.teleop.realtime import enter_realtime
 
@@ -171,66 +165,6 @@ def _rt_done(rt) -> dict | None:
     out = {k: v for k, v in rt.items() if not k.startswith("_")}
     leave_realtime(rt)
     return out
-
-
-def bench_cycle(n: int, paced: bool, warmup: int = 500, spin: float = 5e-4,
-                realtime: bool = False) -> dict:
-    """One Pipeline.step per cycle with a fresh sample every cycle (1 kHz input, the heavier
-    case: the per-sample stages run every cycle), forces from subject01 resampled to 1 kHz.
-
-    Timed from just before the sample is handed in to the return of the joint command
-    (``Pipeline.command_step``); ``work_us``: to the end of the cycle's ``account`` (the
-    tracking, the next cycle's clamps, the counters), which the period must also hold. Paced:
-    a RateLimiter at 1 kHz; ``wake_late_us`` is how late the loop woke after each deadline.
-    ``spin``: the limiter busy-waits this long before each deadline (>= the period: it never
-    sleeps, as a real-time loop that owns its core would).
-    """
-    pipe, rec, label = make_pipeline(1.0 / DT)
-    F = forces_at(rec, 1.0 / DT, n + warmup)
-    samples = np.empty(n, dtype=np.int64)
-    work = np.empty(n, dtype=np.int64)
-    late = np.empty(n, dtype=np.int64)
-    clock = time.perf_counter_ns
-    # the bench loop is alone in its process: spin without yielding (as the bench always did)
-    rate = RateLimiter(1.0 / DT, spin=spin, yield_gil=False) if paced else None
-    driving = 0
-    from footteleop.teleop.realtime import IdleGC
-
-    idle = IdleGC()
-    rt = _rt(realtime)
-    try:
-        for k in range(n + warmup):
-            if rate is not None:
-                if realtime:
-                    idle.collect(rate.next_deadline - time.perf_counter())
-                deadline = rate.sleep()
-                woke = clock()
-            t0 = clock()
-            o = pipe.command_step(F[k], k * DT)
-            t1 = clock()                     # the joint command is out
-            pipe.account()
-            t2 = clock()
-            _keep_engaged(pipe, o)
-            i = k - warmup
-            if i >= 0:
-                samples[i] = t1 - t0
-                work[i] = t2 - t0
-                driving += o.reason == ""
-                if rate is not None:
-                    late[i] = woke - int(deadline * 1e9)
-    finally:
-        granted = _rt_done(rt)
-    row = {**summarize(samples).as_dict(), "input": label, "sample_rate_hz": 1.0 / DT,
-           "paced_hz": 1.0 / DT if paced else None, "driving_fraction": driving / n,
-           "joint_limit_violations": int(pipe.joint_limit_violations), "realtime": granted,
-           "work_us": summarize(work).as_dict(), "work_over_period": int((work > DT * 1e9).sum()),
-           # IK steps the compiled kernel handed to the NumPy form (a binding step box)
-           "ik_reference_steps": int(pipe.ik.ik.kernel_fallbacks)}
-    if rate is not None:
-        row["wake_late_us"] = summarize(late).as_dict()
-        row["overruns"] = rate.overruns
-        row.update(_misses(samples, late))
-    return row
 
 
 def bench_scene(n: int, paced: bool = True, warmup: int = 500, realtime: bool = True) -> dict:
@@ -325,20 +259,43 @@ def _timed_row(fn, *args) -> dict:
     return row
 
 
+#: the foot cycle's variants, run interleaved (bench/cycle_row.py: their ratios are the point)
+CYCLE_VARIANTS = {
+    "cycle_us": dict(paced=True, spin=5e-4, realtime=True),
+    "cycle_no_rt_us": dict(paced=True, spin=5e-4, realtime=False),
+    "cycle_spin_us": dict(paced=True, spin=2 * DT, realtime=False),
+    "cycle_unpaced_us": dict(paced=False, realtime=False),
+}
+#: blocks per variant: (full, quick)
+CYCLE_BLOCKS = (10, 2)
+
+
+def _timed_rows(fn, *args) -> dict:
+    """:func:`_timed_row` for a function that returns several rows run together (interleaved):
+    the floor before and after all of them, given to each."""
+    before = _row(bench_floor, FLOOR_BESIDE_N).get("median")
+    rows = _row(fn, *args)
+    if "error" in rows:                   # every row of the set shows the break
+        return {name: dict(rows) for name in args[1]}
+    after = _row(bench_floor, FLOOR_BESIDE_N).get("median")
+    for row in rows.values():
+        if before and after and isinstance(row.get("median"), (int, float)):
+            floor_us = 0.5 * (before + after)
+            row["floor_beside_us"] = floor_us
+            row["floor_before_after_us"] = [before, after]
+            row["floors"] = row["median"] / floor_us
+    return rows
+
+
 def run_latency(quick: bool = False, progress=None) -> dict:
     """All latency rows, one run. ``progress(name)`` is called before each row (for the CLI)."""
     say = progress or (lambda name: None)
     rows: dict[str, dict] = {}
     say("floor_us")
     rows["floor_us"] = _row(bench_floor, n_of("floor", quick))
-    say("cycle_us (1 kHz paced, realtime)")
-    rows["cycle_us"] = _timed_row(bench_cycle, n_of("cycle", quick), True, 500, 5e-4, True)
-    say("cycle_no_rt_us (1 kHz paced, no realtime setup)")
-    rows["cycle_no_rt_us"] = _timed_row(bench_cycle, n_of("cycle", quick), True)
-    say("cycle_spin_us (1 kHz paced, busy-waiting)")
-    rows["cycle_spin_us"] = _timed_row(bench_cycle, n_of("cycle", quick), True, 500, 2 * DT)
-    say("cycle_unpaced_us")
-    rows["cycle_unpaced_us"] = _timed_row(bench_cycle, n_of("cycle", quick), False)
+    say("cycle_us, cycle_no_rt_us, cycle_spin_us, cycle_unpaced_us (interleaved blocks)")
+    rows.update(_timed_rows(bench_cycles_interleaved, n_of("cycle", quick), CYCLE_VARIANTS,
+                            CYCLE_BLOCKS[1 if quick else 0]))
     say("scene_cycle_us")
     rows["scene_cycle_us"] = _timed_row(bench_scene, n_of("scene", quick))
     say("viewer_scene_cycle_us (viewer process on, three arms, paced)")
