@@ -260,11 +260,12 @@ def _mm(v) -> str:
 
 
 LATENCY_MD = [  # (row, label, goal names)
-    ("cycle_us", "foot-arm cycle, sample in -> joint command, 1 kHz paced", ("cycle_p99", "cycle_p50_floor")),
+    ("cycle_us", "foot-arm cycle, sample in -> joint command, 1 kHz paced (this row and the next three "
+                 "interleaved in rotating blocks)", ("cycle_p99", "cycle_p50_floor")),
+    ("cycle_no_rt_us", "the same, without the realtime setup (gc, CPU pin, SCHED_FIFO)", ()),
     ("cycle_spin_us", "the same, paced by busy-waiting the whole period (a loop that owns its core)", ()),
     ("cycle_unpaced_us", "the same, unpaced", ()),
     ("floor_us", "its floor: FK + frame Jacobian + one Ruckig update", ()),
-    ("cycle_no_rt_us", "the same, without the realtime setup (gc, CPU pin, SCHED_FIFO)", ()),
     ("scene_cycle_us", "three arms in one cycle, 1 kHz paced", ("scene_p99",)),
     ("viewer_scene_cycle_us", "three arms, 1 kHz paced, viewer process on", ("viewer_misses", "viewer_p999")),
     ("viewer_spin_us", "... the same loop with the arms replaced by a busy-wait as long as its median "
