@@ -250,13 +250,17 @@ def _timed_row(fn, *args) -> dict:
     floors."""
     before = _row(bench_floor, FLOOR_BESIDE_N).get("median")
     row = _row(fn, *args)
-    after = _row(bench_floor, FLOOR_BESIDE_N).get("median")
+    _beside(row, before, _row(bench_floor, FLOOR_BESIDE_N).get("median"))
+    return row
+
+
+def _beside(row: dict, before, after) -> None:
+    """Give ``row`` the floor measured before and after it (medians, us) and its ratio."""
     if before and after and isinstance(row.get("median"), (int, float)):
         floor_us = 0.5 * (before + after)
         row["floor_beside_us"] = floor_us
         row["floor_before_after_us"] = [before, after]
         row["floors"] = row["median"] / floor_us
-    return row
 
 
 #: the foot cycle's variants, run interleaved (bench/cycle_row.py: their ratios are the point)
@@ -270,20 +274,16 @@ CYCLE_VARIANTS = {
 CYCLE_BLOCKS = (10, 2)
 
 
-def _timed_rows(fn, *args) -> dict:
-    """:func:`_timed_row` for a function that returns several rows run together (interleaved):
-    the floor before and after all of them, given to each."""
+def _timed_rows(fn, n: int, variants: dict, blocks: int) -> dict:
+    """:func:`_timed_row` for ``fn(n, variants, blocks)``, which returns one row per variant run
+    together (interleaved): the floor before and after all of them, given to each."""
     before = _row(bench_floor, FLOOR_BESIDE_N).get("median")
-    rows = _row(fn, *args)
+    rows = _row(fn, n, variants, blocks)
     if "error" in rows:                   # every row of the set shows the break
-        return {name: dict(rows) for name in args[1]}
+        return {name: dict(rows) for name in variants}
     after = _row(bench_floor, FLOOR_BESIDE_N).get("median")
     for row in rows.values():
-        if before and after and isinstance(row.get("median"), (int, float)):
-            floor_us = 0.5 * (before + after)
-            row["floor_beside_us"] = floor_us
-            row["floor_before_after_us"] = [before, after]
-            row["floors"] = row["median"] / floor_us
+        _beside(row, before, after)
     return rows
 
 

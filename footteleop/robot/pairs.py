@@ -127,11 +127,7 @@ class PairSet:
         fresh = st is None or ta > st[0] or te > st[1] or moved_max is None
         if not fresh and moved_max + ssum < st[3]:
             return []                     # no row can have a pair below its threshold
-        if callable(moved):
-            moved = moved()
-        elif not isinstance(moved, list):
-            moved = [float(moved)] * len(self._base) if isinstance(moved, (int, float)) \
-                else list(moved)
+        moved = self._moved_list(moved)
         due = st[2] if not fresh else [-math.inf] * len(self._base)
         thr = [ta] * (len(S) - 1) + [te]
         out = []
@@ -171,6 +167,16 @@ class PairSet:
         self._state[track] = (ta, te, due, gdue + (moved_max if moved_max is not None else 0.0))
         return out
 
+    def _moved_list(self, moved) -> list:
+        """The rows' motion bounds M_i as a list (from a callable, a float or a sequence)."""
+        if callable(moved):
+            moved = moved()
+        if isinstance(moved, list):
+            return moved
+        if isinstance(moved, (int, float)):
+            return [float(moved)] * len(self._base)
+        return list(moved)
+
     def _seed(self, ends, moved, S) -> list:
         """A report's query with no minimum yet (the first, or after :meth:`reset_min`): per
         kind without one, evaluate the pair of smallest lower bound, so that the query's
@@ -178,11 +184,7 @@ class PairSet:
         pair: the foot arm's 215, ~2.4 ms in one cycle, 23 Dec). Nothing changes in what the
         report is: a pair left out then has d >= lb >= m_1 - tol >= m_r - tol. Returns
         ``moved`` as a list."""
-        if callable(moved):
-            moved = moved()
-        elif not isinstance(moved, list):
-            moved = [float(moved)] * len(self._base) if isinstance(moved, (int, float)) \
-                else list(moved)
+        moved = self._moved_list(moved)
         need = {True: self.env_min == math.inf, False: self.arm_min == math.inf}
         best = {True: (math.inf, None), False: (math.inf, None)}
         for i in self._rows:
